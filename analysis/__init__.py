@@ -1,0 +1,55 @@
+"""reglab's design and analysis tools: linearization, Riccati equations, LQ and Kalman design, step metrics.
+
+Plain functions on python-control ``StateSpace`` objects and MuJoCo models::
+
+    from analysis import linearize, lq, kalman
+    plant = linearize(model, point, sensors=["theta"])
+    design = lq(plant, Q1=[1000, 1000], Q2=1)
+"""
+
+from analysis.design import (
+    KalmanDesign,
+    LQDesign,
+    dare_residual,
+    kalman,
+    lq,
+    sampled_cost,
+    sampled_kalman,
+    sampled_lq,
+    sampled_noise,
+    static_prefilter,
+)
+from analysis.errors import ReglabError
+from analysis.linearize import OperatingPoint, continuous_dynamics, linearize, linearize_discrete, sensor_indices
+from analysis.metrics import StepInfo, overshoot, rise_time, settling_time, steady_state_error, step_info
+from analysis.riccati import RiccatiError, care_residual, is_detectable, is_stabilizable, solve_are
+
+__all__ = [
+    "KalmanDesign",
+    "LQDesign",
+    "OperatingPoint",
+    "ReglabError",
+    "RiccatiError",
+    "StepInfo",
+    "care_residual",
+    "continuous_dynamics",
+    "dare_residual",
+    "is_detectable",
+    "is_stabilizable",
+    "kalman",
+    "linearize",
+    "linearize_discrete",
+    "lq",
+    "overshoot",
+    "rise_time",
+    "sampled_cost",
+    "sampled_kalman",
+    "sampled_lq",
+    "sampled_noise",
+    "sensor_indices",
+    "settling_time",
+    "solve_are",
+    "static_prefilter",
+    "steady_state_error",
+    "step_info",
+]

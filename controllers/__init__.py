@@ -1,0 +1,9 @@
+"""Controllers for reglab's labs, and the protocol a student's own controller follows.
+
+>>> from controllers import ObserverStateFeedback, Controller
+"""
+
+from controllers.base import Controller, ControllerBase, as_jsonable
+from controllers.state_feedback import ObserverStateFeedback
+
+__all__ = ["Controller", "ControllerBase", "ObserverStateFeedback", "as_jsonable"]

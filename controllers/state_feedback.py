@@ -1,0 +1,216 @@
+"""LQ state feedback on a Kalman observer's estimate, in discrete time at the control rate.
+
+Design in discrete time, not a discretized continuous design
+-------------------------------------------------------------
+The controller runs every ``sample_time`` s with its input held in between
+(zero-order hold) and sees each measurement once per sample, with noise that
+is a discrete sequence of known variance (the thesis: "the measurement noise is
+used only in discrete time").  So both halves are designed for that sampled
+system directly:
+
+* the LQ gain minimizes the *continuous* cost ``integral (z^T Q1 z + u^T Q2 u)
+  dt`` over piecewise-constant inputs, exactly (:func:`analysis.sampled_lq`);
+  as ``sample_time -> 0`` it tends to the thesis's continuous gain, and at a
+  finite rate it is the optimal gain for what actually runs, where emulating
+  the continuous gain would lose margin as the rate drops;
+* the Kalman observer uses the exact ZOH model, the continuous process noise
+  integrated over a sample, and the per-sample measurement covariance ``R2``
+  (:func:`analysis.sampled_kalman`); a continuous filter would need a noise
+  intensity that sampled noise does not have.
+
+The continuous design of the thesis (``L`` from (3.8)-(3.9)) is reported in
+``design`` beside the discrete one, for comparison.
+
+Each sample does: measurement update ``xhat = xpred + M (y - y0 - C xpred)``,
+control ``u = u0 - L xhat + Lr (r - r0)`` clamped to the input limits, then
+the prediction ``xpred = Ad xhat + Bd (u - u0)`` with the clamped input, so a
+saturated actuator does not corrupt the estimate.  All of it is in deviation
+coordinates around the operating point ``(x0, u0, y0, r0)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import control
+import numpy as np
+
+from analysis import lq, sampled_kalman, sampled_lq, static_prefilter
+from analysis._checks import as_matrix
+from analysis.errors import ReglabError
+from controllers.base import ControllerBase
+
+__all__ = ["ObserverStateFeedback"]
+
+
+class ObserverStateFeedback(ControllerBase):
+    """Discrete LQ state feedback with a static prefilter on a discrete Kalman observer.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous linear model in deviation coordinates (for example
+        ``lab.linearize("upright")``); its outputs are the measured outputs.
+    sample_time : float
+        Control period in s.
+    Q1, Q2 : array_like
+        LQ weights on ``z = M x`` and on the input (continuous-time cost).
+    R1 : array_like
+        Intensity of the continuous process noise ``N v1``.
+    R2 : array_like
+        Covariance of the noise on each sample of the measured outputs.
+    N : array_like, optional
+        How the process noise enters the states (identity by default).
+    M : array_like, optional
+        The penalized signal ``z = M x`` of the LQ cost (identity by default).
+    Mr : array_like, optional
+        The controlled outputs ``Mr x`` that the reference sets (the plant's C
+        by default).  The prefilter gives unit static gain from r to them.
+    x0, u0, y0, r0 : array_like, optional
+        The operating point: state, input, measured output and reference
+        there (zeros by default).  Estimates are reported as ``x0 + xhat``.
+    input_limits : (low, high), optional
+        Input bounds the controller clamps to (and feeds the observer).
+    """
+
+    def __init__(
+        self,
+        plant: control.StateSpace,
+        sample_time: float,
+        Q1,
+        Q2,
+        R1,
+        R2,
+        *,
+        N=None,
+        M=None,
+        Mr=None,
+        x0=None,
+        u0=None,
+        y0=None,
+        r0=None,
+        input_limits=None,
+    ):
+        if not isinstance(plant, control.StateSpace) or not control.isctime(plant, strict=True):
+            raise ReglabError("plant must be a continuous-time control.StateSpace")
+        n, nu, ny = plant.nstates, plant.ninputs, plant.noutputs
+        Mr = plant.C if Mr is None else as_matrix(Mr, "Mr", vector="row")
+        self.sample_time = float(sample_time)
+        self.plant = plant
+        self.lq_design = sampled_lq(plant, Q1, Q2, self.sample_time, M=M)
+        self.kalman_design = sampled_kalman(plant, R1, R2, self.sample_time, N=N)
+        self.continuous_lq = lq(plant, Q1, Q2, M=M)
+        sampled = control.c2d(control.ss(plant.A, plant.B, plant.C, 0), self.sample_time, method="zoh")
+        self.Ad, self.Bd, self.C = np.asarray(sampled.A), np.asarray(sampled.B), np.asarray(plant.C)
+        self.L = self.lq_design.gain
+        self.Lr = static_prefilter(sampled, self.L, M=Mr)
+        self.filter_gain = self.kalman_design.filter_gain
+        self.N = np.eye(n) if N is None else as_matrix(N, "N", vector="column")
+        self.M = np.eye(n) if M is None else as_matrix(M, "M", vector="row")
+        self.Mr = Mr
+
+        def vector(value, size, name):
+            v = np.zeros(size) if value is None else np.asarray(value, dtype=float).ravel()
+            if v.shape != (size,):
+                raise ReglabError(f"{name} must have {size} entries; got {v.size}")
+            return v
+
+        self.x0 = vector(x0, n, "x0")
+        self.u0 = vector(u0, nu, "u0")
+        self.y0 = vector(y0, ny, "y0")
+        self.r0 = vector(r0, self.Lr.shape[1], "r0")
+        if input_limits is None:
+            self.low, self.high = np.full(nu, -np.inf), np.full(nu, np.inf)
+        else:
+            self.low, self.high = (vector(b, nu, "input_limits") for b in input_limits)
+        self._state_names = list(plant.state_labels)
+        self.signal_names = tuple(f"innovation_{name}" for name in plant.output_labels)
+        self.signal_units = {}
+        self._fuse(n, nu, ny, self.Lr.shape[1])
+        self.reset()
+
+    def _fuse(self, n: int, nu: int, ny: int, nr: int) -> None:
+        """One sample as two matrix products (this runs every sample; numpy's per-call cost dominates).
+
+        With ``w = [xpred - x0; y; r; 1]`` the first product gives
+        ``v = [xhat (absolute); u (unclamped); 1; innovation]``; after clamping
+        u in place, the second gives the next prediction from ``v[:n + nu + 1]``.
+        """
+        Mf, C, L, Lr = self.filter_gain, self.C, self.L, self.Lr
+        G = np.eye(n) - Mf @ C
+        W = np.zeros((n + nu + 1 + ny, n + ny + nr + 1))
+        # xhat = x0 + G xpred + Mf (y - y0)
+        W[:n, :n], W[:n, n : n + ny], W[:n, -1] = G, Mf, self.x0 - Mf @ self.y0
+        # u = u0 - L (xhat - x0) + Lr (r - r0)
+        W[n : n + nu, :n], W[n : n + nu, n : n + ny] = -L @ G, -L @ Mf
+        W[n : n + nu, n + ny : n + ny + nr] = Lr
+        W[n : n + nu, -1] = self.u0 + L @ Mf @ self.y0 - Lr @ self.r0
+        W[n + nu, -1] = 1.0
+        # innovation = y - y0 - C xpred
+        W[n + nu + 1 :, :n], W[n + nu + 1 :, n : n + ny], W[n + nu + 1 :, -1] = -C, np.eye(ny), -self.y0
+        # xpred' = Ad (xhat - x0) + Bd (u - u0)
+        P = np.zeros((n, n + nu + 1))
+        P[:, :n], P[:, n : n + nu], P[:, -1] = self.Ad, self.Bd, -self.Ad @ self.x0 - self.Bd @ self.u0
+        self._W, self._P = W, P
+        self._sizes = (n, nu, ny, nr)
+
+    def reset(self) -> None:
+        """Forget the previous run; the next measurement initializes the observer."""
+        n, nu, ny, nr = self._sizes
+        self._w = np.zeros(n + ny + nr + 1)
+        self._w[-1] = 1.0
+        self._v = np.zeros(n + nu + 1 + ny)
+        self._started = False
+        self.state_estimate = self.x0.copy()
+
+    def step(self, t: float, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        n, nu, ny, _ = self._sizes
+        w = self._w
+        if not self._started:
+            # The first prediction is the smallest deviation consistent with
+            # the first measurement: an observer started at the operating point
+            # would see the whole initial offset as innovation and kick the
+            # unmeasured states (and the input) with it.
+            w[:n] = np.linalg.pinv(self.C) @ (y - self.y0)
+            self._started = True
+        w[n : n + ny] = y
+        w[n + ny : -1] = r
+        v = self._W @ w
+        u = v[n : n + nu]
+        np.maximum(u, self.low, out=u)
+        np.minimum(u, self.high, out=u)
+        np.matmul(self._P, v[: n + nu + 1], out=w[:n])
+        self._v = v
+        self.state_estimate = v[:n]
+        return u
+
+    def signals(self) -> np.ndarray:
+        """The innovation ``y - C xpred`` of the latest sample, one entry per output."""
+        return self._v[self._sizes[0] + self._sizes[1] + 1 :]
+
+    @property
+    def design(self) -> dict[str, Any]:
+        k = self.kalman_design
+        return {
+            "method": "discrete LQ (sampled continuous cost) + discrete Kalman observer, ZOH",
+            "sample_time": self.sample_time,
+            "states": self._state_names,
+            "L": self.L,
+            "Lr": self.Lr,
+            "Q1": self.lq_design.Q1,
+            "Q2": self.lq_design.Q2,
+            "M": self.M,
+            "Mr": self.Mr,
+            "closed_loop_poles_z": self.lq_design.poles,
+            "closed_loop_poles_s": np.log(self.lq_design.poles.astype(complex)) / self.sample_time,
+            "L_continuous": self.continuous_lq.gain,
+            "closed_loop_poles_continuous": self.continuous_lq.poles,
+            "K_predictor": k.gain,
+            "K_filter": k.filter_gain,
+            "R1": k.R1,
+            "R2": k.R2,
+            "N": self.N,
+            "observer_poles_z": k.poles,
+            "observer_poles_s": np.log(k.poles.astype(complex)) / self.sample_time,
+            "operating_point": {"x0": self.x0, "u0": self.u0, "y0": self.y0, "r0": self.r0},
+        }

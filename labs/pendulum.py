@@ -1,0 +1,302 @@
+"""Lab 3: the inverted pendulum under LQ state feedback with a Kalman observer (thesis 3.4).
+
+The plant (``assets/mjcf/pendulum.xml``) is a rod of mass m and length H hinged
+at its lower end, with moment of inertia J about the hinge, balanced upright by
+a hinge torque U::
+
+    J theta'' = (H / 2) m g sin(theta) + U                theta from the upward vertical
+
+Only theta is measured, with uniform noise in [-w/2, w/2] (the thesis: random
+numbers in [-0.5, 0.5], scaled), so theta' is estimated by an observer.
+
+Parameter sets
+--------------
+``thesis``
+    m = 1 kg, H = 2 m, J = 4/3 kg m^2, g = 1 m/s^2.  The thesis writes its
+    equation without g and its numbers fit ``H m / (2 J) = 1 / J = 0.75``:
+    a uniform rod (J = m H^2 / 3) under g = 1.
+``physical``
+    The same rod under g = 9.81 m/s^2.
+
+Controller (the default)
+------------------------
+:class:`controllers.ObserverStateFeedback`, designed from the MuJoCo model's
+own linearization at the upright: LQ with the thesis's weights Q1 =
+diag(1000, 1000), Q2 = 1 on the sampled continuous cost, the static prefilter
+l0 of (3.6), and a discrete Kalman observer with process noise entering as an
+angular acceleration (N = [0, 1]^T, intensity ``process_noise``, by default the
+thesis's R1 = 0.01) and the true per-sample measurement variance
+``R2 = w^2 / 12``.  The continuous LQ gain from the same linearization is the
+thesis's L = [32.6386, 32.9702]; the discrete gain at 100 Hz is lower
+(about [29.1, 29.4] under ``thesis``) because holding the input for 10 ms
+costs more than the continuous law assumes.
+
+The thesis's Kalman gain
+------------------------
+The thesis publishes K = [4.07122, 11.0499] "for R1 = 0.01, R2 = 0.01".  No
+Kalman filter of this model gives it: with C = [1, 0], the (1, 1) entry of the
+filter Riccati equation (3.5) reads ``2 p12 + (N R1 N^T)_11 = p11^2 / R2``, i.e.
+``(N R1 N^T)_11 = R2 (k1^2 - 2 k2) = R2 (16.575 - 22.100) < 0``, impossible
+for a covariance.  The published K is instead reproduced (to 2e-5) by the
+*control* form (3.10) solved with A where the filter needs A^T, B = C^T,
+N = [0, 1]^T and R1 / R2 = 100, i.e. ``SolveARES[A, C^T, N^T, R1, R2]``
+instead of ``SolveARES[A^T, C^T, N^T, R1, R2]`` -- a transposition slip.  Its
+observer happens to be stable (poles -2.036 +- 2.481 i); the correct
+continuous Kalman gain for the same N and ratio is K = [4.6429, 10.7781].
+reglab computes its gain from its own model and checks it by the Riccati
+residual and the observer's poles (``tests/test_pendulum.py``).
+
+Scenario ``balance`` and its spec (reglab's choice)
+---------------------------------------------------
+Start tilted at theta = 0.1 rad at rest, regulate to upright, then at t = 4 s
+step the reference to 0.2 rad (small: the MuJoCo pendulum is nonlinear, where
+the thesis's fig 3.7 used r = 3 on the linear model); run 14 s.  The
+measurement noise is 0.005 rad wide (+-0.14 degrees).  The spec:
+
+* ``settling_time`` <= 6 s: the 2 % band of the reference step (4 mrad) on
+  the true angle, measured from the step.  The thesis's weights put a slow
+  closed-loop pole at -1 rad/s, so about 4 s; over 40 seeds the largest was
+  4.6 s, noise pushing the angle back out of the band;
+* ``steady_state_error`` <= 4e-3 rad (2 % of the step): ``|mean(r - theta)|``
+  over the last 3 s.  The linear design promises zero; the nonlinear plant
+  leaves ``r (H m g / 2) (1 - sin(r) / r) / l0`` (4.5e-4 rad under
+  ``physical``), which a test checks against the noise-free run;
+* ``estimate_error_rms`` <= 0.03 rad/s: RMS error of the angular-velocity
+  estimate (the unmeasured state) after the first second; the observer
+  starts from the first measurement;
+* ``peak_torque`` <= 10 N m, half the actuator's range of +-20 N m, so the
+  loop never relies on saturation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+
+from analysis import OperatingPoint, settling_time
+from controllers import ObserverStateFeedback
+from labs.core import Guide, Lab, Output, Parameter, Reference, Requirement, Scenario, Signal, Spec
+from labs.physics import Physics
+from labs.trajectory import Trajectory
+
+__all__ = ["PendulumLab", "PendulumPhysics"]
+
+
+class PendulumPhysics(Physics):
+    """Named physical quantities of the pendulum model."""
+
+    def angle(self) -> float:
+        """Angle from the upward vertical, rad."""
+        return float(self.named.data.qpos["hinge"][0])
+
+    def angular_velocity(self) -> float:
+        """rad/s."""
+        return float(self.named.data.qvel["hinge"][0])
+
+    def tip_position(self) -> np.ndarray:
+        """World position of the rod's tip, m."""
+        return self.named.data.site_xpos["tip"].copy()
+
+    def energy(self) -> float:
+        """Kinetic plus potential energy (zero potential at the hinge), J."""
+        return float(self.data.energy.sum())
+
+
+class PendulumLab(Lab):
+    """Inverted pendulum balanced by a hinge torque; LQ + Kalman observer (thesis Lab 3)."""
+
+    name = "pendulum"
+    title = "inverted pendulum: LQ state feedback on a Kalman observer (thesis 3.4)"
+    mjcf = "pendulum.xml"
+    physics_class = PendulumPhysics
+    parameters = (
+        Parameter("m", 1.0, "kg", "pendulum mass", 1e-6, 1e4),
+        Parameter("H", 2.0, "m", "pendulum length, hinge to tip", 1e-3, 100.0),
+        Parameter("J", 4.0 / 3.0, "kg m^2", "moment of inertia about the hinge", 1e-9, 1e6),
+        Parameter("g", 1.0, "m/s^2", "gravitational acceleration", 0.0, 100.0),
+        Parameter("torque_limit", 20.0, "N m", "actuator range +-torque_limit", 1e-6, 1e6),
+        Parameter("noise_width", 0.005, "rad", "measurement noise uniform in [-w/2, w/2]", 0.0, 1.0),
+        Parameter("control_period", 0.01, "s", "controller sample time", 1e-4, 1.0),
+        Parameter("timestep", 0.001, "s", "physics time step", 1e-6, 0.01),
+        Parameter("q_theta", 1000.0, "1/rad^2", "LQ weight on theta (Q1[0, 0])", 0.0, 1e9),
+        Parameter("q_omega", 1000.0, "s^2/rad^2", "LQ weight on theta' (Q1[1, 1])", 0.0, 1e9),
+        Parameter("q_torque", 1.0, "1/(N m)^2", "LQ weight on U (Q2)", 1e-9, 1e9),
+        Parameter(
+            "process_noise", 0.01, "rad^2/s^3", "Kalman R1: intensity of a random angular acceleration", 1e-12, 1e9
+        ),
+    )
+    parameter_sets: ClassVar[dict[str, dict[str, float]]] = {
+        "thesis": {"m": 1.0, "H": 2.0, "J": 4.0 / 3.0, "g": 1.0},
+        "physical": {"m": 1.0, "H": 2.0, "J": 4.0 / 3.0, "g": 9.81},
+    }
+    default_parameter_set = "thesis"
+    default_scenario = "balance"
+    max_duration = 1e5
+
+    @classmethod
+    def check_parameters(cls, params) -> None:
+        from analysis.errors import ReglabError
+
+        minimum = params["m"] * (params["H"] / 2) ** 2
+        if params["J"] < minimum * (1 - 1e-12):
+            raise ReglabError(
+                f"J = {params['J']:g} kg m^2 is below m (H/2)^2 = {minimum:g} kg m^2 (the parallel-axis theorem); "
+                f"use J >= {minimum:g}"
+            )
+
+    # ------------------------------------------------------------------ model
+    def edit_model(self, spec: mujoco.MjSpec) -> None:
+        p = self.params
+        m, H, J = p["m"], p["H"], p["J"]
+        # A point mass at H/2 (J = m (H/2)^2) has no inertia of its own; MuJoCo needs some.
+        j_com = max(J - m * (H / 2) ** 2, 1e-9 * J)
+        spec.option.gravity = [0.0, 0.0, -p["g"]]
+        spec.option.timestep = p["timestep"]
+        pole = spec.body("pole")
+        pole.mass = m
+        pole.ipos = [0.0, 0.0, H / 2]
+        # The inertia about the rod's own axis only matters for 3D motion, which the hinge forbids.
+        pole.inertia = [j_com, j_com, 1e-3 * j_com]
+        rod = spec.geom("rod")
+        rod.fromto = [0.0, 0.0, 0.0, 0.0, 0.0, H]
+        rod.size = [0.02 * H, 0.0, 0.0]
+        spec.site("tip").pos = [0.0, 0.0, H]
+        torque = spec.actuator("torque")
+        torque.ctrlrange = [-p["torque_limit"], p["torque_limit"]]
+
+    # ---------------------------------------------------------------- signals
+    def make_states(self) -> Sequence[Signal]:
+        return (
+            Signal("theta", "rad", "angle from the upward vertical", limit=4 * math.pi),
+            Signal("theta_dot", "rad/s", "angular velocity", limit=1e3),
+        )
+
+    def make_inputs(self) -> Sequence[Signal]:
+        return (Signal("torque", "N m", "hinge torque U"),)
+
+    def make_outputs(self) -> Sequence[Output]:
+        return (Output("theta", "rad", "measured angle", sensor="theta", noise_width=self.params["noise_width"]),)
+
+    def make_references(self) -> Sequence[Signal]:
+        return (Signal("theta_ref", "rad", "reference angle"),)
+
+    def make_operating_points(self) -> Mapping[str, OperatingPoint]:
+        return {
+            "upright": OperatingPoint(
+                qpos=[0.0],
+                qvel=[0.0],
+                ctrl=[0.0],
+                name="upright",
+                description="balanced upright at rest (unstable equilibrium)",
+            ),
+            "hanging": OperatingPoint(
+                qpos=[math.pi],
+                qvel=[0.0],
+                ctrl=[0.0],
+                name="hanging",
+                description="hanging down at rest (stable equilibrium)",
+            ),
+        }
+
+    def analytic_linearization(self, at: str = "upright") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The thesis's (A, B, C) at ``at``.
+
+        ``A = [[0, 1], [+-H m g / (2 J), 0]]`` (+ upright, - hanging), ``B = [0, 1/J]^T``, ``C = [1, 0]``.
+        """
+        p = self.params
+        sign = 1.0 if at == "upright" else -1.0
+        A = np.array([[0.0, 1.0], [sign * p["H"] * p["m"] * p["g"] / (2 * p["J"]), 0.0]])
+        return A, np.array([[0.0], [1.0 / p["J"]]]), np.array([[1.0, 0.0]])
+
+    # -------------------------------------------------------------- scenarios
+    def make_scenarios(self) -> Mapping[str, Scenario]:
+        spec = Spec(
+            (
+                Requirement(
+                    "settling_time", 6.0, "<=", "s", "2 % settling after the reference step", signal="state.theta"
+                ),
+                Requirement(
+                    "steady_state_error", 4e-3, "<=", "rad", "|mean(r - theta)| over the last 3 s", signal="state.theta"
+                ),
+                Requirement(
+                    "estimate_error_rms",
+                    0.03,
+                    "<=",
+                    "rad/s",
+                    "RMS of theta_dot estimate error after 1 s",
+                    signal="estimate.theta_dot",
+                ),
+                Requirement("peak_torque", 10.0, "<=", "N m", "largest |U|", signal="input.torque"),
+            )
+        )
+        return {
+            "balance": Scenario(
+                name="balance",
+                description="start tilted 0.1 rad, balance, then step the reference to 0.2 rad at t = 4 s",
+                duration=14.0,
+                initial_state={"theta": 0.1},
+                reference=Reference((0.0,), ((4.0, (0.2,)),)),
+                spec=spec,
+            ),
+        }
+
+    # -------------------------------------------------------------- control
+    def default_controller(self, scenario: Scenario) -> ObserverStateFeedback:
+        p = self.params
+        low, high = self.input_limits
+        return ObserverStateFeedback(
+            self.linearize("upright"),
+            p["control_period"],
+            Q1=np.diag([p["q_theta"], p["q_omega"]]),
+            Q2=[[p["q_torque"]]],
+            R1=[[p["process_noise"]]],
+            R2=[[max(self.outputs[0].noise_variance, 1e-12)]],
+            N=[[0.0], [1.0]],
+            input_limits=(low, high),
+        )
+
+    def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
+        p = self.params
+        e = state[0] - reference[0]
+        return float(p["q_theta"] * e * e + p["q_omega"] * state[1] ** 2 + p["q_torque"] * inputs[0] ** 2)
+
+    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+        t = trajectory.time
+        theta = trajectory["state.theta"]
+        t_step, (target,) = scenario.reference.steps[0]
+        before = t < t_step
+        initial = float(trajectory["reference.theta_ref"][before][-1]) if before.any() else 0.0
+        # A run cut short (--duration) before the step, or too soon after it, has no such metric.
+        stepped = t[-1] >= t_step + 3.0
+        metrics = {
+            "settling_time": settling_time(t, theta, target, band=0.02, initial=initial, t_step=t_step)
+            if stepped
+            else math.nan,
+            "steady_state_error": abs(float(np.mean(target - theta[t >= t[-1] - 3.0]))) if stepped else math.nan,
+            "peak_torque": float(np.max(np.abs(trajectory["input.torque"]))),
+        }
+        if "estimate" in trajectory.groups and t[-1] > 1.0:
+            late = t >= 1.0
+            error = trajectory["estimate.theta_dot"][late] - trajectory["state.theta_dot"][late]
+            metrics["estimate_error_rms"] = float(np.sqrt(np.mean(error**2)))
+        else:
+            metrics["estimate_error_rms"] = math.nan
+        return metrics
+
+    def guides(self, trajectory: Trajectory, scenario: Scenario) -> list[Guide]:
+        t_end = float(trajectory.time[-1])
+        bounds = {r.metric: r.bound for r in scenario.spec.requirements}
+        t_step, (target,) = scenario.reference.steps[0]
+        band = 0.02 * abs(target)
+        t_settle = min(t_step + bounds["settling_time"], t_end)
+        span = np.array([t_settle, t_end])
+        return [
+            Guide("settling_band_upper", "state.theta", span, np.full(2, target + band)),
+            Guide("settling_band_lower", "state.theta", span, np.full(2, target - band)),
+            Guide("peak_torque_upper", "input.torque", np.array([0.0, t_end]), np.full(2, bounds["peak_torque"])),
+            Guide("peak_torque_lower", "input.torque", np.array([0.0, t_end]), np.full(2, -bounds["peak_torque"])),
+        ]

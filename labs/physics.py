@@ -1,0 +1,32 @@
+"""dm_control ``Physics`` for the labs' models: named access outside the hot loop.
+
+Each lab module may define a ``Physics`` subclass naming its physical
+quantities (as dm_control's suite does); the stepping loop itself uses the raw
+``mujoco`` model and data underneath (``physics.model.ptr``, ``physics.data.ptr``).
+"""
+
+from __future__ import annotations
+
+import os
+
+# reglab never renders through dm_control (pictures go to rerun).  Without a
+# display, dm_control's automatic backend search warns through GLFW at import;
+# choose "no renderer" unless the user picked a backend.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "disable"
+
+import mujoco
+from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco.wrapper import core as dm_core
+
+__all__ = ["Physics", "make_physics"]
+
+
+class Physics(dm_mujoco.Physics):
+    """Base class of the labs' Physics classes."""
+
+
+def make_physics(model: mujoco.MjModel, physics_class: type[Physics] | None = None) -> Physics:
+    """Wrap a compiled ``mujoco.MjModel`` (shared, not copied) in a dm_control Physics."""
+    cls = physics_class or Physics
+    return cls.from_model(dm_core.MjModel(model))

@@ -1,0 +1,284 @@
+"""rerun recordings of lab runs: the 3D scene, every trajectory column, the spec's bounds.
+
+Layout of a recording (``.rrd``):
+
+* ``/world/<body>``: one world-frame ``Transform3D`` per sample, or per
+  1/FRAME_RATE s when the controller samples faster (column-wise);
+  ``/world/<body>/<geom>``: the body's geoms, logged once (static) with their
+  local transform, from the compiled model (boxes, spheres, capsules,
+  cylinders, ellipsoids, planes, meshes) in their rgba colors;
+* ``/signals/<group>/<name>``: every trajectory column as ``Scalars``, with a
+  static ``SeriesLines`` name that carries the unit and a static ``unit``
+  component;
+* ``/signals/guide/<name>``: the spec's bounds, drawn beside the signals
+  they bound;
+* ``/spec``: the spec table as a text document;
+* timelines ``step`` (the sample index) and ``sim_time`` (seconds).
+
+Data are sent with ``send_columns`` in blocks and flushed after each block, so
+a run that is killed leaves a readable file (``rerun rrd optimize`` repairs the
+missing footer).  The default blueprint (3D view beside the time-series
+panels) is stored in the file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from analysis.errors import ReglabError
+from labs.core import Guide, Lab, Scenario, SpecRow
+from labs.trajectory import GROUPS, Trajectory
+
+__all__ = ["FRAME_RATE", "Recorder", "body_entity", "signal_entity"]
+
+#: Most 3D frames per second of simulated time a recording holds.
+FRAME_RATE = 100.0
+
+
+def signal_entity(column: str) -> str:
+    """Entity path of a trajectory column: ``"state.theta"`` -> ``"/signals/state/theta"``."""
+    group, _, name = column.partition(".")
+    return f"/signals/{group}/{name}"
+
+
+def body_entity(model: mujoco.MjModel, body: int) -> str:
+    return f"/world/{model.body(body).name or f'body{body}'}"
+
+
+def _xyzw(wxyz: np.ndarray) -> np.ndarray:
+    """MuJoCo quaternions are (w, x, y, z); rerun's are (x, y, z, w)."""
+    return np.asarray(wxyz)[..., [1, 2, 3, 0]]
+
+
+def _rgba(model: mujoco.MjModel, geom: int) -> np.ndarray:
+    mat = model.geom_matid[geom]
+    rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[geom]
+    return (np.clip(rgba, 0, 1) * 255).astype(np.uint8)
+
+
+def _geom_archetype(model: mujoco.MjModel, geom: int):
+    kind, size, color = model.geom_type[geom], model.geom_size[geom], _rgba(model, geom)
+    G = mujoco.mjtGeom
+    if kind == G.mjGEOM_PLANE:
+        half = [size[0] or 5.0, size[1] or 5.0, 0.001]
+        return rr.Boxes3D(half_sizes=[half], colors=[color], fill_mode="solid")
+    if kind == G.mjGEOM_SPHERE:
+        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[color], fill_mode="solid")
+    if kind == G.mjGEOM_ELLIPSOID:
+        return rr.Ellipsoids3D(half_sizes=[size[:3]], colors=[color], fill_mode="solid")
+    if kind == G.mjGEOM_CAPSULE:
+        # rerun's capsule runs from its origin along +z; MuJoCo's is centred.
+        return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=[color])
+    if kind == G.mjGEOM_CYLINDER:
+        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[color], fill_mode="solid")
+    if kind == G.mjGEOM_BOX:
+        return rr.Boxes3D(half_sizes=[size[:3]], colors=[color], fill_mode="solid")
+    if kind == G.mjGEOM_MESH:
+        mesh = model.geom_dataid[geom]
+        v0, nv = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+        f0, nf = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
+        return rr.Mesh3D(
+            vertex_positions=model.mesh_vert[v0 : v0 + nv],
+            triangle_indices=model.mesh_face[f0 : f0 + nf],
+            albedo_factor=color,
+        )
+    return None
+
+
+class Recorder:
+    """Writes one run to a ``.rrd`` file as it goes.
+
+    Parameters
+    ----------
+    path : path
+        The ``.rrd`` file (its directory is created).
+    lab, scenario : Lab, Scenario
+        What is being run.
+    layout : dict
+        Trajectory groups: ``{group: (names, units)}``.
+    seed : int
+        Part of the recording id.
+    """
+
+    def __init__(self, path, lab: Lab, scenario: Scenario, layout: dict, *, seed: int = 0):
+        path = Path(path)
+        if path.suffix != ".rrd":
+            raise ReglabError(f"recording path {str(path)!r} must end in .rrd")
+        if path.is_dir():
+            raise ReglabError(f"recording path {str(path)!r} is a directory; give a file name ending in .rrd")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ReglabError(f"cannot create the directory for recording {str(path)!r}: {exc.strerror}") from None
+        self.path = path
+        self.lab, self.scenario = lab, scenario
+        self.model = lab.model
+        self._kinematics = mujoco.MjData(self.model) if self.model is not None else None
+        self.columns = [f"{g}.{n}" for g in GROUPS if g in layout for n in layout[g][0]]
+        self.units = {f"{g}.{n}": u for g in GROUPS if g in layout for n, u in zip(*layout[g], strict=True)}
+        self.rec = rr.RecordingStream("reglab", recording_id=f"{lab.name}-{scenario.name}-seed{seed}")
+        self.rec.send_recording_name(f"{lab.name} / {scenario.name} (seed {seed})")
+        self._panels = self._panel_contents(layout)
+        try:
+            self.rec.save(str(path), default_blueprint=self._blueprint([]))
+        except Exception as exc:
+            raise ReglabError(f"cannot write recording {str(path)!r}: {exc}") from None
+        self._closed = False
+        self._log_scene()
+        self._log_series_styles()
+        self.rec.flush()
+
+    # ------------------------------------------------------------------ static
+    def _panel_contents(self, layout) -> list[tuple[str, list[str]]]:
+        panels = []
+        placed = set()
+        for title, cols in self.lab.panels():
+            cols = [c for c in cols if c in self.units]
+            if cols:
+                panels.append((title, cols))
+                placed.update(cols)
+        rest = [c for c in self.columns if c not in placed]
+        for group in GROUPS:
+            cols = [c for c in rest if c.startswith(group + ".")]
+            if cols:
+                panels.append((group, cols))
+        return panels
+
+    def _blueprint(self, guides: list[Guide]) -> rrb.Blueprint:
+        views = []
+        for title, cols in self._panels:
+            contents = [signal_entity(c) for c in cols]
+            contents += [f"/signals/guide/{g.name}" for g in guides if g.signal in cols]
+            views.append(rrb.TimeSeriesView(name=title, origin="/signals", contents=contents))
+        series = rrb.Vertical(*views) if len(views) <= 6 else rrb.Grid(*views)
+        if self.model is None:
+            return rrb.Blueprint(series, collapse_panels=True)
+        return rrb.Blueprint(
+            rrb.Horizontal(rrb.Spatial3DView(name="scene", origin="/world"), series, column_shares=[1, 1]),
+            collapse_panels=True,
+        )
+
+    def _log_scene(self) -> None:
+        m = self.model
+        if m is None:
+            return
+        self.rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for geom in range(m.ngeom):
+            if m.geom_rgba[geom][3] == 0:
+                continue
+            archetype = _geom_archetype(m, geom)
+            if archetype is None:
+                continue
+            body = m.geom_bodyid[geom]
+            parent = "/world" if body == 0 else body_entity(m, body)
+            entity = f"{parent}/{m.geom(geom).name or f'geom{geom}'}"
+            self.rec.log(
+                entity,
+                rr.Transform3D(translation=m.geom_pos[geom], quaternion=_xyzw(m.geom_quat[geom])),
+                archetype,
+                static=True,
+            )
+
+    def _log_series_styles(self) -> None:
+        for column in self.columns:
+            group, _, name = column.partition(".")
+            unit = self.units[column]
+            label = f"{group} {name}" + (f" [{unit}]" if unit else "")
+            self.rec.log(
+                signal_entity(column), rr.SeriesLines(names=[label]), rr.AnyValues(unit=unit or "1"), static=True
+            )
+
+    # ----------------------------------------------------------------- per block
+    def _indexes(self, traj: Trajectory, start: int, stop: int):
+        # Fresh arrays: rerun keeps references to what it is given.
+        return [
+            rr.TimeColumn("step", sequence=np.arange(start, stop, dtype=np.int64)),
+            rr.TimeColumn("sim_time", duration=np.array(traj.time[start:stop], dtype=np.float64)),
+        ]
+
+    def append(self, traj: Trajectory, start: int, stop: int) -> None:
+        """Send rows ``start:stop`` of every column and the body poses, then flush."""
+        if stop <= start or self._closed:
+            return
+        for column in self.columns:
+            values = np.array(traj[column][start:stop], dtype=np.float64)
+            self.rec.send_columns(
+                signal_entity(column),
+                indexes=self._indexes(traj, start, stop),
+                columns=rr.Scalars.columns(scalars=values),
+            )
+        self._append_poses(traj, start, stop)
+        self.rec.flush()
+
+    def _append_poses(self, traj: Trajectory, start: int, stop: int) -> None:
+        m, d = self.model, self._kinematics
+        if m is None or m.nbody <= 1:
+            return
+        # The scene is drawn at no more than FRAME_RATE frames per second: the
+        # eye needs no more, and the time series keep every sample.
+        stride = max(1, round(1.0 / (FRAME_RATE * traj.sample_time)))
+        rows = np.arange(start + (-start) % stride, stop, stride)
+        if rows.size == 0:
+            return
+        states = traj.values("state")[rows, : m.nq]
+        positions = np.empty((rows.size, m.nbody, 3))
+        quaternions = np.empty((rows.size, m.nbody, 4))
+        for row, qpos in enumerate(states):
+            d.qpos[:] = qpos
+            mujoco.mj_kinematics(m, d)
+            positions[row] = d.xpos
+            quaternions[row] = d.xquat
+        quaternions = _xyzw(quaternions)
+        indexes = [
+            rr.TimeColumn("step", sequence=rows.astype(np.int64)),
+            rr.TimeColumn("sim_time", duration=np.array(traj.time[rows], dtype=np.float64)),
+        ]
+        for body in range(1, m.nbody):
+            self.rec.send_columns(
+                body_entity(m, body),
+                indexes=indexes,
+                columns=rr.Transform3D.columns(translation=positions[:, body], quaternion=quaternions[:, body]),
+            )
+
+    # ------------------------------------------------------------------ the end
+    def finish(self, traj: Trajectory, spec: list[SpecRow], guides: list[Guide]) -> None:
+        """Draw the spec's bounds, store the spec table and the final blueprint, and close the file."""
+        if self._closed:
+            return
+        for guide in guides:
+            entity = f"/signals/guide/{guide.name}"
+            unit = self.units.get(guide.signal, "")
+            self.rec.log(
+                entity,
+                rr.SeriesLines(names=[f"bound: {guide.name}"], colors=[[200, 60, 60]], widths=[1.0]),
+                rr.AnyValues(unit=unit or "1"),
+                static=True,
+            )
+            times = np.asarray(guide.times, dtype=np.float64)
+            steps = np.clip(np.round(times / traj.sample_time), 0, None).astype(np.int64)
+            self.rec.send_columns(
+                entity,
+                indexes=[rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=times)],
+                columns=rr.Scalars.columns(scalars=np.asarray(guide.values, dtype=np.float64)),
+            )
+        lines = ["| metric | value | bound | passed |", "|---|---|---|---|"]
+        for row in spec:
+            unit = f" {row.unit}" if row.unit else ""
+            lines.append(
+                f"| {row.name} | {row.value:.5g}{unit} | {row.sense} {row.bound:g}{unit} | "
+                f"{'yes' if row.passed else 'NO'} |"
+            )
+        self.rec.log("/spec", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
+        self.rec.send_blueprint(self._blueprint(guides), make_active=True, make_default=True)
+        self.close()
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.rec.flush()
+            self.rec.disconnect()

@@ -1,0 +1,34 @@
+"""The labs reglab knows, by name; each is imported only when asked for."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from typing import Any
+
+from analysis.errors import ReglabError
+from labs.core import Lab
+
+__all__ = ["LABS", "lab_class", "lab_names", "load_lab"]
+
+#: Lab name -> "module:class".  One lab = one MJCF file + one module.
+LABS: dict[str, str] = {
+    "pendulum": "labs.pendulum:PendulumLab",
+}
+
+
+def lab_names() -> list[str]:
+    return list(LABS)
+
+
+def lab_class(name: str) -> type[Lab]:
+    """The Lab subclass registered as ``name``."""
+    if not isinstance(name, str) or name not in LABS:
+        raise ReglabError(f"unknown lab {name!r}; use one of {', '.join(LABS)}")
+    module_name, _, class_name = LABS[name].partition(":")
+    return getattr(importlib.import_module(module_name), class_name)
+
+
+def load_lab(name: str, parameter_set: str | None = None, overrides: Mapping[str, Any] | None = None) -> Lab:
+    """An instance of lab ``name`` with parameter set ``parameter_set`` and ``overrides`` applied."""
+    return lab_class(name)(parameter_set, overrides)

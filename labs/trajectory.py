@@ -1,0 +1,115 @@
+"""A run's record: named numpy columns at the control samples."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from analysis.errors import ReglabError
+
+__all__ = ["GROUPS", "Trajectory"]
+
+#: The column groups, in the order they are listed.
+GROUPS = ("state", "estimate", "reference", "input", "output", "signal")
+
+
+@dataclass
+class _Group:
+    names: list[str]
+    units: list[str]
+    values: np.ndarray  # (samples, len(names))
+
+
+class Trajectory:
+    """Named columns of one run, one row per control sample.
+
+    Columns are addressed as ``"time"`` (s) or ``"GROUP.NAME"`` with GROUP one of
+    ``state`` (true physics state), ``estimate`` (the controller's state
+    estimate), ``reference``, ``input`` (as applied, after the actuator's
+    limits), ``output`` (measured, with noise) and ``signal`` (whatever the
+    controller reports)::
+
+        traj["state.theta"], traj["input.torque"], traj.units["state.theta"]
+
+    Row ``i`` holds the state and measurement at ``time[i]`` and the input the
+    controller chose from them, held until ``time[i + 1]``.
+    """
+
+    def __init__(self, time: np.ndarray, groups: dict[str, _Group], sample_time: float):
+        self.time = time
+        self._groups = groups
+        self.sample_time = sample_time
+
+    @classmethod
+    def allocate(cls, n_samples: int, sample_time: float, layout: dict[str, tuple[Sequence[str], Sequence[str]]]):
+        """Empty (NaN-filled) buffers for ``n_samples`` rows; ``layout`` maps group to (names, units)."""
+        groups = {
+            g: _Group(list(names), list(units), np.full((n_samples, len(names)), np.nan))
+            for g, (names, units) in layout.items()
+        }
+        return cls(np.arange(n_samples) * sample_time, groups, sample_time)
+
+    def truncated(self, n_rows: int) -> Trajectory:
+        """The first ``n_rows`` rows (views, not copies)."""
+        groups = {g: _Group(v.names, v.units, v.values[:n_rows]) for g, v in self._groups.items()}
+        return Trajectory(self.time[:n_rows], groups, self.sample_time)
+
+    def __len__(self) -> int:
+        return self.time.size
+
+    @property
+    def groups(self) -> list[str]:
+        return list(self._groups)
+
+    def names(self, group: str) -> list[str]:
+        return list(self._group(group).names)
+
+    def values(self, group: str) -> np.ndarray:
+        """All columns of ``group`` as one (rows, columns) array."""
+        return self._group(group).values
+
+    def _group(self, group: str) -> _Group:
+        if group not in self._groups:
+            raise ReglabError(f"this trajectory has no {group!r} columns; it has {', '.join(self._groups)}")
+        return self._groups[group]
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        if key == "time":
+            return self.time
+        group, _, name = key.partition(".")
+        g = self._group(group)
+        if name not in g.names:
+            raise ReglabError(f"no column {key!r}; {group} columns are {', '.join(g.names)}")
+        return g.values[:, g.names.index(name)]
+
+    def __contains__(self, key: str) -> bool:
+        group, _, name = key.partition(".")
+        return key == "time" or (group in self._groups and name in self._groups[group].names)
+
+    def keys(self) -> Iterator[str]:
+        yield "time"
+        for group, g in self._groups.items():
+            for name in g.names:
+                yield f"{group}.{name}"
+
+    @property
+    def units(self) -> dict[str, str]:
+        units = {"time": "s"}
+        for group, g in self._groups.items():
+            for name, unit in zip(g.names, g.units, strict=True):
+                units[f"{group}.{name}"] = unit
+        return units
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every column by name (views into the trajectory's arrays)."""
+        return {key: self[key] for key in self.keys()}
+
+    def save(self, path) -> None:
+        """Write every column to a ``.npz`` file (units under ``units``)."""
+        np.savez(
+            path,
+            **{k.replace(".", "__"): v for k, v in self.columns().items()},
+            units=np.array([f"{k}={u}" for k, u in self.units.items()]),
+        )

@@ -1,0 +1,20 @@
+"""Shared fixtures: labs and runs are built once per session (a run of the pendulum takes ~0.15 s)."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+
+import labs
+
+
+@functools.cache
+def cached_run(lab: str, params: str | None = None, seed: int = 0, **overrides):
+    """One run per distinct set-up, shared between tests (results are read-only by convention)."""
+    return labs.run(lab, params=params, seed=seed, overrides=overrides or None)
+
+
+@pytest.fixture(scope="session")
+def run_lab():
+    return cached_run

@@ -1,0 +1,46 @@
+"""The README's examples run as written."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import labs
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def python_blocks() -> list[str]:
+    return re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+
+
+def test_readme_controller_and_script_run(tmp_path):
+    controller, script, design = python_blocks()[:3]
+    (tmp_path / "my_ctrl.py").write_text(controller)
+    (tmp_path / "script.py").write_text(script)
+    (tmp_path / "design.py").write_text(design)
+    out = subprocess.run([sys.executable, "script.py"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert re.search(r"^\s+spec\s+PASS$", out.stdout, re.M), out.stdout
+    assert (tmp_path / "runs" / "mine.rrd").is_file()
+    out = subprocess.run([sys.executable, "design.py"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "32.6385" in out.stdout and "32.9702" in out.stdout
+
+
+def test_readme_controller_passes_the_spec_under_both_parameter_sets(tmp_path, monkeypatch):
+    (tmp_path / "my_ctrl.py").write_text(python_blocks()[0])
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from my_ctrl import MyController
+
+    for params in ("thesis", "physical"):
+        result = labs.run("pendulum", params=params, controller=MyController)
+        assert result.passed, result.table()
+
+
+def test_readme_commands_exist():
+    text = README.read_text()
+    assert "make demo" in text and "make test" in text
+    assert "rerun runs/pendulum.rrd" in text

@@ -1,0 +1,170 @@
+"""rerun recordings, read back from the file: entities, columns, rows, units, poses, blueprint, crash-safety."""
+
+from __future__ import annotations
+
+import collections
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+import labs
+from labs.recording import body_entity
+from labs.runner import FLUSH_EVERY
+
+
+def rows_per_entity(path) -> collections.Counter:
+    counts = collections.Counter()
+    for chunk in RrdReader(str(path)).stream():
+        if not chunk.is_static:
+            counts[chunk.entity_path] += chunk.num_rows
+    return counts
+
+
+def column_values(path, entity: str, component: str, index: str = "step"):
+    """(index values, component values) of every non-static row of ``entity``, sorted by index."""
+    steps, values = [], []
+    for chunk in RrdReader(str(path)).stream():
+        if chunk.entity_path != entity or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        col = next(n for n in names if n.endswith(component))
+        idx = next(n for n in names if n == index or n.endswith(":" + index) or n == f"{index}")
+        steps.extend(batch.column(idx).to_pylist())
+        values.extend(batch.column(col).to_pylist())
+    order = np.argsort(steps, kind="stable")
+    return np.asarray(steps)[order], [values[i] for i in order]
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "pendulum.rrd"
+    result = labs.run("pendulum", seed=0, out=path)
+    return path, result
+
+
+def test_entities_columns_and_row_counts(recorded):
+    path, result = recorded
+    n = len(result.trajectory)
+    schema = RrdReader(str(path)).store().schema()
+    entities = set(schema.entity_paths())
+    for column in result.trajectory.keys():
+        if column == "time":
+            continue
+        group, _, name = column.partition(".")
+        assert f"/signals/{group}/{name}" in entities
+    assert {"/world/pole", "/world/pole/rod", "/spec"} <= entities
+    assert {"/signals/guide/peak_torque_upper", "/signals/guide/settling_band_lower"} <= entities
+    assert {"step", "sim_time"} <= set(schema.column_names())
+    counts = rows_per_entity(path)
+    assert counts["/signals/state/theta"] == n
+    assert counts["/signals/input/torque"] == n
+    assert counts["/world/pole"] == n
+
+
+def test_series_carry_values_and_units(recorded):
+    path, result = recorded
+    steps, values = column_values(path, "/signals/state/theta", "Scalars:scalars")
+    assert np.array_equal(steps, np.arange(len(result.trajectory)))
+    assert np.allclose(np.concatenate(values), result.trajectory["state.theta"], rtol=0, atol=0)
+    names = {}
+    for chunk in RrdReader(str(path)).stream():
+        if chunk.is_static and chunk.entity_path.startswith("/signals/"):
+            batch = chunk.to_record_batch()
+            for col in batch.schema.names:
+                if col == "unit" or col.endswith(":unit"):
+                    names[chunk.entity_path] = batch.column(col).to_pylist()[0]
+    assert names["/signals/state/theta"] == ["rad"]
+    assert names["/signals/input/torque"] == ["N m"]
+    assert names["/signals/state/theta_dot"] == ["rad/s"]
+
+
+def test_body_positions_match_mujoco(recorded):
+    path, result = recorded
+    lab = labs.load_lab("pendulum")
+    m = lab.model
+    d = mujoco.MjData(m)
+    _steps, translations = column_values(path, body_entity(m, 1), "Transform3D:translation")
+    thetas = result.trajectory["state.theta"]
+    for i in (0, 1, 250, 400, len(thetas) - 1):
+        d.qpos[0] = thetas[i]
+        mujoco.mj_forward(m, d)
+        assert np.allclose(translations[i][0], d.xpos[1], atol=1e-6)
+    # Orientation: the rod's tip from the recorded quaternion (xyzw) is MuJoCo's site position.
+    _, quats = column_values(path, body_entity(m, 1), "Transform3D:quaternion")
+    x, y, z, w = quats[400][0]
+    rot = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    d.qpos[0] = thetas[400]
+    mujoco.mj_forward(m, d)
+    assert np.allclose(rot @ [0, 0, 2.0], d.site_xpos[0], atol=1e-5)
+
+
+def test_blueprint_is_stored(recorded):
+    path, _ = recorded
+    reader = RrdReader(str(path))
+    blueprints = list(reader.blueprints())
+    assert blueprints, "the file carries a default blueprint"
+
+
+def test_bounds_are_drawn_at_the_spec_values(recorded):
+    path, result = recorded
+    _, values = column_values(path, "/signals/guide/peak_torque_upper", "Scalars:scalars")
+    bound = next(r.bound for r in result.spec if r.name == "peak_torque")
+    assert np.allclose(np.concatenate(values), bound)
+
+
+def test_diverged_run_keeps_what_was_recorded(tmp_path):
+    class Unstable:
+        def step(self, t, y, r):
+            return 20.0 if y[0] > 0 else -20.0
+
+    path = tmp_path / "diverged.rrd"
+    lab = labs.load_lab("pendulum", "thesis", {"noise_width": 0.0})
+    with pytest.raises(labs.DivergenceError) as info:
+        labs.run(lab, controller=Unstable(), duration=100.0, out=path)
+    kept = len(info.value.trajectory)
+    assert rows_per_entity(path)["/signals/state/theta"] == kept > 0
+
+
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")
+def test_a_killed_run_leaves_readable_data(tmp_path):
+    # A long run, flushed every FLUSH_EVERY samples, killed by SIGKILL after its first flushes.
+    path = tmp_path / "killed.rrd"
+    script = textwrap.dedent(f"""
+        import labs
+        labs.run("pendulum", out={str(path)!r}, duration=20000.0)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        time.sleep(0.5)
+        try:
+            if rows_per_entity(path)["/signals/state/theta"] >= 2 * FLUSH_EVERY:
+                break
+        except Exception:  # the file may not exist yet or end mid-chunk
+            pass
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    # The kill may land mid-write, cutting the last message: rerun's own repair keeps every whole one.
+    repaired = tmp_path / "repaired.rrd"
+    rerun_cli = Path(sys.executable).with_name("rerun")
+    fix = subprocess.run(
+        [str(rerun_cli), "rrd", "optimize", str(path), "-o", str(repaired)], capture_output=True, text=True, timeout=120
+    )
+    assert fix.returncode == 0, fix.stderr[-1000:]
+    rows = rows_per_entity(repaired)["/signals/state/theta"]
+    assert rows >= 2 * FLUSH_EVERY and rows % FLUSH_EVERY == 0

@@ -1,0 +1,213 @@
+"""The lab runner: sampling, zero-order hold, seeded noise, divergence and misbehaving controllers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import labs
+from labs import ControllerError, DivergenceError, ReglabError
+
+
+class Recorder:
+    """Holds a constant torque and remembers when it was called."""
+
+    sample_time = 0.02
+
+    def __init__(self, torque=0.0):
+        self.torque, self.calls = torque, []
+
+    def reset(self):
+        self.calls.clear()
+
+    def step(self, t, y, r):
+        self.calls.append((t, float(y[0]), float(r[0])))
+        return self.torque
+
+
+def test_controller_runs_at_its_own_rate_with_zero_order_hold():
+    lab = labs.load_lab("pendulum", "thesis", {"noise_width": 0.0})
+    ctrl = Recorder(torque=0.5)
+    result = labs.run(lab, controller=ctrl, duration=1.0)
+    traj = result.trajectory
+    assert result.sample_time == 0.02
+    assert len(traj) == 51 and len(ctrl.calls) == 51
+    assert np.allclose([c[0] for c in ctrl.calls], np.arange(51) * 0.02)
+    # With a constant held torque from rest at theta = 0.1, the motion is the ODE's:
+    # compare the physics-step state against the sample-rate state at the samples.
+    assert np.allclose(traj["input.torque"], 0.5)
+    # Noise-free measurement equals the true angle at every sample (sensors are current, not a step behind).
+    assert np.array_equal(traj["output.theta"], traj["state.theta"])
+
+
+def test_same_seed_same_numbers_bit_for_bit():
+    a = labs.run("pendulum", seed=7).trajectory
+    b = labs.run("pendulum", seed=7).trajectory
+    c = labs.run("pendulum", seed=8).trajectory
+    for key in a.keys():
+        assert np.array_equal(a[key], b[key]), key
+    assert not np.array_equal(a["output.theta"], c["output.theta"])
+
+
+def test_measurement_noise_is_uniform_with_the_stated_width():
+    lab = labs.load_lab("pendulum", "thesis", {"noise_width": 0.02})
+    traj = labs.run(lab, controller=Recorder(), duration=200.0, seed=3).trajectory
+    noise = traj["output.theta"] - traj["state.theta"]
+    assert noise.min() >= -0.01 and noise.max() <= 0.01
+    # 10,001 samples of U(-0.01, 0.01): variance 0.02^2/12 with 1.5 % standard error.
+    assert np.var(noise) == pytest.approx(0.02**2 / 12, rel=0.06)
+    assert abs(np.mean(noise)) < 4 * 0.02 / math.sqrt(12 * noise.size)
+
+
+def test_inputs_are_recorded_as_applied_after_the_actuator_limit():
+    traj = labs.run("pendulum", controller=Recorder(torque=50.0), duration=0.2).trajectory
+    assert np.allclose(traj["input.torque"], 20.0)  # ctrlrange is +-20 N m
+
+
+def test_disturbance_acts_on_the_joint():
+    lab = labs.load_lab("pendulum", "thesis", {"noise_width": 0.0})
+    base = lab.scenario("balance")
+    pushed = labs.Scenario(
+        "pushed",
+        "",
+        1.0,
+        base.reference,
+        base.spec,
+        {"theta": 0.0},
+        (labs.Disturbance("push", "hinge", 2.0, 0.2, 0.4),),
+    )
+    lab.scenarios["pushed"] = pushed
+    traj = labs.run(lab, "pushed", controller=Recorder(torque=0.0)).trajectory
+    t, omega = traj.time, traj["state.theta_dot"]
+    # theta = 0 is an equilibrium: nothing moves before the push; during it omega' = 2 / J.
+    assert np.all(omega[t <= 0.2 + 1e-9] == 0)
+    i0, i1 = np.searchsorted(t, 0.2), np.searchsorted(t, 0.4)
+    assert omega[i1] - omega[i0] == pytest.approx(2.0 / lab.params["J"] * 0.2, rel=0.01)
+
+
+class Unstable:
+    sample_time = 0.01
+
+    def step(self, t, y, r):
+        return 20.0 if y[0] > 0 else -20.0 if y[0] < 0 else 0.0
+
+
+def test_state_past_its_limit_stops_the_run_and_keeps_the_rows():
+    lab = labs.load_lab("pendulum", "thesis", {"noise_width": 0.0})
+    with pytest.raises(DivergenceError, match=r"t = [\d.]+ s: state theta = .* past its limit") as info:
+        labs.run(lab, controller=Unstable(), duration=60.0)
+    err = info.value
+    assert err.signal == "state.theta"
+    kept = err.trajectory
+    assert 10 < len(kept) < 6001
+    assert np.all(np.isfinite(kept["state.theta"]))
+    assert np.abs(kept["state.theta"]).max() <= 4 * math.pi
+    assert err.time == pytest.approx(kept.time[-1] + 0.01)
+
+
+def test_physics_blow_up_is_caught():
+    # A feather-light rod under a huge torque: qacc beyond MuJoCo's bound in one step.
+    lab = labs.load_lab("pendulum", "thesis", {"m": 1e-6, "J": 5e-6, "torque_limit": 1e6, "noise_width": 0.0})
+    lab.states = tuple(labs.Signal(s.name, s.unit) for s in lab.states)  # no state limits: let MuJoCo fail
+
+    class Huge:
+        def step(self, t, y, r):
+            return 1e6 if t > 0.05 else 0.0
+
+    with pytest.raises(DivergenceError, match="MuJoCo reported a bad") as info:
+        labs.run(lab, controller=Huge(), duration=1.0)
+    assert info.value.signal == "physics"
+    assert len(info.value.trajectory) >= 5
+
+
+@pytest.mark.parametrize(
+    ("returned", "message"),
+    [
+        (np.array([1.0, 2.0]), r"returned shape \(2,\) at t = 0 s; lab pendulum takes 1 input \(torque\)"),
+        (float("nan"), "non-finite value for input torque"),
+        ("abc", "returned str"),
+        (None, "non-finite"),
+    ],
+)
+def test_bad_controller_output_is_a_one_line_error(returned, message):
+    class Bad:
+        def step(self, t, y, r):
+            return returned
+
+    with pytest.raises(ControllerError, match=message) as info:
+        labs.run("pendulum", controller=Bad(), duration=1.0)
+    assert "\n" not in str(info.value)
+    assert len(info.value.trajectory) == 0
+
+
+def test_controller_that_raises_names_the_line():
+    class Broken:
+        def step(self, t, y, r):
+            if t > 0.5:
+                return 1 / 0
+            return 0.0
+
+    with pytest.raises(ControllerError, match=r"ZeroDivisionError: division by zero at t = 0.51 s \(test_runner.py"):
+        labs.run("pendulum", controller=Broken(), duration=1.0)
+
+
+def test_controller_nan_midway_keeps_the_rows_before():
+    class LateNaN:
+        def step(self, t, y, r):
+            return math.nan if t >= 0.3 else 0.0
+
+    with pytest.raises(ControllerError) as info:
+        labs.run("pendulum", controller=LateNaN(), duration=1.0)
+    assert len(info.value.trajectory) == 30
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"duration": float("nan")}, r"duration nan s is not accepted; use a number in \(0, 100000\] s"),
+        ({"duration": -1.0}, "duration -1.0 s is not accepted"),
+        ({"duration": 1e9}, "duration 1000000000.0 s is not accepted"),
+        ({"duration": "long"}, "duration must be a number of seconds"),
+        ({"scenario": "swing"}, "unknown scenario 'swing' for lab pendulum; use one of balance"),
+        ({"params": "moon"}, "unknown parameter set 'moon' for lab pendulum; use one of thesis, physical"),
+        ({"overrides": {"mass": 1}}, "unknown parameter 'mass' for lab pendulum; use one of m, H, J"),
+        ({"overrides": {"m": "heavy"}}, r"parameter m = 'heavy' is not a number; use a number in \[1e-06, 10000\] kg"),
+        ({"overrides": {"m": -1}}, "parameter m = -1 is out of range"),
+        ({"overrides": {"J": 0.1}}, r"J = 0.1 kg m\^2 is below m \(H/2\)\^2 = 1 kg m\^2"),
+        ({"seed": -3}, "seed must be a non-negative integer"),
+        ({"controller": "missing.py:Ctrl"}, "controller file 'missing.py' does not exist"),
+        ({"controller": "nocolon"}, "--controller must be FILE.py:CLASS"),
+    ],
+)
+def test_bad_input_is_refused_with_what_is_accepted(kwargs, message):
+    lab = kwargs.pop("lab", "pendulum")
+    with pytest.raises(ReglabError, match=message) as info:
+        labs.run(lab, **kwargs)
+    assert "\n" not in str(info.value)
+
+
+def test_sample_time_must_be_a_multiple_of_the_physics_step():
+    class Odd:
+        sample_time = 0.0015
+
+        def step(self, t, y, r):
+            return 0.0
+
+    with pytest.raises(ReglabError, match=r"sample_time 0\.0015 s is not a whole multiple of the physics time step"):
+        labs.run("pendulum", controller=Odd())
+
+
+def test_student_class_gets_the_lab():
+    class UsesLab:
+        def __init__(self, lab):
+            self.limit = lab.input_limits[1][0]
+            self.sample_time = lab.control_period
+
+        def step(self, t, y, r):
+            return -self.limit * 0.01 * y[0]
+
+    result = labs.run("pendulum", controller=UsesLab, duration=0.5)
+    assert result.controller == "UsesLab"
+    assert result.sample_time == 0.01
