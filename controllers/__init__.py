@@ -4,6 +4,7 @@
 """
 
 from controllers.base import Controller, ControllerBase, as_jsonable
+from controllers.pid import PID
 from controllers.state_feedback import ObserverStateFeedback
 
-__all__ = ["Controller", "ControllerBase", "ObserverStateFeedback", "as_jsonable"]
+__all__ = ["PID", "Controller", "ControllerBase", "ObserverStateFeedback", "as_jsonable"]

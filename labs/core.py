@@ -383,13 +383,15 @@ class Lab(ABC):
         """The lab's scenarios by name (built per instance: they may depend on the parameters)."""
 
     def _check_definition(self) -> None:
+        if self.default_scenario not in self.scenarios:
+            raise RuntimeError(f"lab {self.name}: default scenario {self.default_scenario} is not defined")
         m = self.model
+        if m is None:
+            return
         if len(self.states) != m.nq + m.nv + m.na:
             raise RuntimeError(f"lab {self.name}: {len(self.states)} states for nq + nv + na = {m.nq + m.nv + m.na}")
         if len(self.inputs) != m.nu:
             raise RuntimeError(f"lab {self.name}: {len(self.inputs)} inputs for nu = {m.nu}")
-        if self.default_scenario not in self.scenarios:
-            raise RuntimeError(f"lab {self.name}: default scenario {self.default_scenario} is not defined")
 
     @property
     def state_names(self) -> list[str]:
@@ -501,6 +503,28 @@ class Lab(ABC):
     @abstractmethod
     def metrics(self, trajectory, scenario: Scenario) -> dict[str, float]:
         """The spec's metrics computed from a trajectory."""
+
+    def derived_signals(self) -> Sequence[Signal]:
+        """Quantities computed from the true state after each block of samples (energies, violations...).
+
+        They become the trajectory's ``derived`` columns and are recorded like
+        every other signal; :meth:`compute_derived` computes them.
+        """
+        return ()
+
+    def compute_derived(self, trajectory, start: int, stop: int) -> np.ndarray:
+        """Rows ``start:stop`` of the derived signals, shape ``(stop - start, len(derived_signals()))``.
+
+        Called once per block, in order, before the block is recorded; states,
+        inputs, references and the controller's signals of those rows are final.
+        """
+        return np.zeros((stop - start, 0))
+
+    def record_block(self, rec, trajectory, start: int, stop: int) -> None:
+        """Log lab-specific entities for rows ``start:stop`` to the rerun stream ``rec`` (column-wise)."""
+
+    def record_final(self, rec, trajectory, scenario: Scenario) -> None:
+        """Log lab-specific entities once at the end of a recorded run (targets, paths, frequency responses)."""
 
     def guides(self, trajectory, scenario: Scenario) -> list[Guide]:
         """Lines that show the spec's bounds beside the signals they bound (for recordings)."""

@@ -213,6 +213,7 @@ class Recorder:
                 columns=rr.Scalars.columns(scalars=values),
             )
         self._append_poses(traj, start, stop)
+        self.lab.record_block(self.rec, traj, start, stop)
         self.rec.flush()
 
     def _append_poses(self, traj: Trajectory, start: int, stop: int) -> None:
@@ -274,6 +275,7 @@ class Recorder:
                 f"{'yes' if row.passed else 'NO'} |"
             )
         self.rec.log("/spec", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
+        self.lab.record_final(self.rec, traj, self.scenario)
         self.rec.send_blueprint(self._blueprint(guides), make_active=True, make_default=True)
         self.close()
 

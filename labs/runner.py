@@ -171,6 +171,9 @@ def _layout(lab: Lab, controller) -> dict[str, tuple[list[str], list[str]]]:
     }
     if getattr(controller, "state_estimate", None) is not None:
         layout["estimate"] = layout["state"]
+    derived = list(lab.derived_signals())
+    if derived:
+        layout["derived"] = ([s.name for s in derived], [s.unit for s in derived])
     names = [str(n) for n in getattr(controller, "signal_names", ()) or ()]
     if names:
         units = getattr(controller, "signal_units", {}) or {}
@@ -227,6 +230,7 @@ def simulate(
     y_view.flags.writeable = r_view.flags.writeable = False
     E = traj.values("estimate") if "estimate" in traj.groups else None
     S = traj.values("signal") if "signal" in traj.groups else None
+    D = traj.values("derived") if "derived" in traj.groups else None
 
     limits = np.array([s.limit for s in lab.states], dtype=float)
     nu = len(lab.inputs)
@@ -255,6 +259,8 @@ def simulate(
         # Inputs are stored as commanded and clipped per block to what the
         # actuator applied (its ctrlrange), once per row, before anyone reads them.
         np.clip(U[start:stop], low, high, out=U[start:stop])
+        if D is not None and stop > start:
+            D[start:stop] = lab.compute_derived(traj, start, stop)
         if recorder is not None:
             recorder.append(traj, start, stop)
 

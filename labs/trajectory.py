@@ -12,7 +12,7 @@ from analysis.errors import ReglabError
 __all__ = ["GROUPS", "Trajectory"]
 
 #: The column groups, in the order they are listed.
-GROUPS = ("state", "estimate", "reference", "input", "output", "signal")
+GROUPS = ("state", "estimate", "reference", "input", "output", "signal", "derived")
 
 
 @dataclass
@@ -28,8 +28,9 @@ class Trajectory:
     Columns are addressed as ``"time"`` (s) or ``"GROUP.NAME"`` with GROUP one of
     ``state`` (true physics state), ``estimate`` (the controller's state
     estimate), ``reference``, ``input`` (as applied, after the actuator's
-    limits), ``output`` (measured, with noise) and ``signal`` (whatever the
-    controller reports)::
+    limits), ``output`` (measured, with noise), ``signal`` (whatever the
+    controller reports) and ``derived`` (quantities the lab computes from the
+    true state, such as energies or a constraint's violation)::
 
         traj["state.theta"], traj["input.torque"], traj.units["state.theta"]
 
