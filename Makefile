@@ -5,7 +5,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.reglab-installed
-SOURCES := pyproject.toml CMakeLists.txt $(wildcard assets/mjcf/*.xml)
+SOURCES := pyproject.toml CMakeLists.txt $(wildcard assets/mjcf/*.xml plugins/*.c plugins/*.h)
 
 .PHONY: demo test bench lint clean
 

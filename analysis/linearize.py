@@ -73,21 +73,39 @@ class OperatingPoint:
 
 
 def sensor_indices(model: mujoco.MjModel, sensors: Sequence[str] | None) -> tuple[np.ndarray, list[str]]:
-    """Indices into ``sensordata`` and a name per entry for the named sensors (all when None)."""
+    """Indices into ``sensordata`` and a name per entry for the named sensors (all when None).
+
+    ``"name[j]"`` selects entry j of a multi-dimensional sensor.
+    """
     if sensors is None:
         sensors = [model.sensor(i).name or f"sensor{i}" for i in range(model.nsensor)]
         ids = list(range(model.nsensor))
+        entries = [None] * len(ids)
     else:
-        ids = []
+        ids, entries = [], []
         for name in sensors:
-            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+            base, bracket, rest = name.partition("[")
+            entry = None
+            if bracket:
+                try:
+                    entry = int(rest.rstrip("]"))
+                except ValueError:
+                    raise ReglabError(f"sensor {name!r}: the entry in brackets must be an integer") from None
+            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, base)
             if sid < 0:
                 known = [model.sensor(i).name for i in range(model.nsensor)]
                 raise ReglabError(f"unknown sensor {name!r}; the model has {known}")
+            if entry is not None and not 0 <= entry < model.sensor_dim[sid]:
+                raise ReglabError(f"sensor {base!r} has {model.sensor_dim[sid]} entries; {name!r} is out of range")
             ids.append(sid)
+            entries.append(entry)
     index, names = [], []
-    for name, sid in zip(sensors, ids, strict=True):
+    for name, sid, entry in zip(sensors, ids, entries, strict=True):
         adr, dim = model.sensor_adr[sid], model.sensor_dim[sid]
+        if entry is not None:
+            index.append(adr + entry)
+            names.append(name)
+            continue
         index.extend(range(adr, adr + dim))
         names.extend([name] if dim == 1 else [f"{name}[{j}]" for j in range(dim)])
     return np.asarray(index, dtype=int), names

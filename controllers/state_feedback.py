@@ -34,8 +34,9 @@ from typing import Any
 
 import control
 import numpy as np
+import scipy.linalg
 
-from analysis import lq, sampled_kalman, sampled_lq, static_prefilter
+from analysis import lq, sampled_cost, sampled_kalman, sampled_lq, static_prefilter
 from analysis._checks import as_matrix
 from analysis.errors import ReglabError
 from controllers.base import ControllerBase
@@ -71,6 +72,13 @@ class ObserverStateFeedback(ControllerBase):
         there (zeros by default).  Estimates are reported as ``x0 + xhat``.
     input_limits : (low, high), optional
         Input bounds the controller clamps to (and feeds the observer).
+    integral_weight : float or array_like, optional
+        Integral action: the LQ design is augmented with ``q[k+1] = q[k] + Ts (r - y)``
+        (the integrated error of the *measured* outputs, so a model error
+        cannot bias it; the references must then be the measured outputs) with
+        weight ``integral_weight`` on q in the continuous cost.  While any
+        input is clamped the integrators hold (conditional integration, the
+        simplest anti-windup).
     """
 
     def __init__(
@@ -90,6 +98,7 @@ class ObserverStateFeedback(ControllerBase):
         y0=None,
         r0=None,
         input_limits=None,
+        integral_weight=None,
     ):
         if not isinstance(plant, control.StateSpace) or not control.isctime(plant, strict=True):
             raise ReglabError("plant must be a continuous-time control.StateSpace")
@@ -104,6 +113,10 @@ class ObserverStateFeedback(ControllerBase):
         self.Ad, self.Bd, self.C = np.asarray(sampled.A), np.asarray(sampled.B), np.asarray(plant.C)
         self.L = self.lq_design.gain
         self.Lr = static_prefilter(sampled, self.L, M=Mr)
+        self.Li = np.zeros((nu, 0))
+        self.integral_weight = None
+        if integral_weight is not None:
+            self._design_integral(plant, Q1, Q2, M, Mr, integral_weight)
         self.filter_gain = self.kalman_design.filter_gain
         self.N = np.eye(n) if N is None else as_matrix(N, "N", vector="column")
         self.M = np.eye(n) if M is None else as_matrix(M, "M", vector="row")
@@ -129,6 +142,36 @@ class ObserverStateFeedback(ControllerBase):
         self._fuse(n, nu, ny, self.Lr.shape[1])
         self.reset()
 
+    def _design_integral(self, plant, Q1, Q2, M, Mr, integral_weight) -> None:
+        """LQ on the plant augmented with the integrators of r - y, in discrete time.
+
+        The plant part's weights are the sampled continuous cost (as without
+        integral action); the integrators' weight is ``Ts * integral_weight``,
+        the sampled cost of ``integral q^T Wi q dt`` to first order.
+        """
+        n, nu, ny = plant.nstates, plant.ninputs, plant.noutputs
+        if Mr.shape != plant.C.shape or not np.allclose(Mr, plant.C):
+            raise ReglabError("integral action integrates the measured outputs: the references must be them (Mr = C)")
+        Wi = as_matrix(integral_weight, "integral_weight", vector="diag")
+        if Wi.shape == (1, 1):
+            Wi = Wi[0, 0] * np.eye(ny)
+        if Wi.shape != (ny, ny):
+            raise ReglabError(f"integral_weight must be a number or {ny}x{ny}; got shape {Wi.shape}")
+        if np.linalg.eigvalsh((Wi + Wi.T) / 2).min() < 0:
+            raise ReglabError("integral_weight must be positive semidefinite")
+        ts = self.sample_time
+        Qd, Q2d, Nd = sampled_cost(plant, Q1, Q2, ts, M=M)
+        Aa = np.block([[self.Ad, np.zeros((n, ny))], [-ts * self.C, np.eye(ny)]])
+        Ba = np.vstack([self.Bd, np.zeros((ny, nu))])
+        Qa = scipy.linalg.block_diag(Qd, ts * Wi)
+        Na = np.vstack([Nd, np.zeros((ny, nu))])
+        S = scipy.linalg.solve_discrete_are(Aa, Ba, Qa, Q2d, s=Na)
+        La = np.linalg.solve(Q2d + Ba.T @ S @ Ba, Ba.T @ S @ Aa + Na.T)
+        self.L, self.Li = La[:, :n], La[:, n:]
+        self.Lr = static_prefilter(control.ss(self.Ad, self.Bd, self.C, 0, ts), self.L, M=Mr)
+        self.integral_weight = Wi
+        self.integral_poles = np.linalg.eigvals(Aa - Ba @ La)
+
     def _fuse(self, n: int, nu: int, ny: int, nr: int) -> None:
         """One sample as two matrix products (this runs every sample; numpy's per-call cost dominates).
 
@@ -137,27 +180,31 @@ class ObserverStateFeedback(ControllerBase):
         u in place, the second gives the next prediction from ``v[:n + nu + 1]``.
         """
         Mf, C, L, Lr = self.filter_gain, self.C, self.L, self.Lr
+        ni = self.Li.shape[1]
         G = np.eye(n) - Mf @ C
-        W = np.zeros((n + nu + 1 + ny, n + ny + nr + 1))
+        W = np.zeros((n + nu + 1 + ny, n + ni + ny + nr + 1))
+        y_cols = slice(n + ni, n + ni + ny)
         # xhat = x0 + G xpred + Mf (y - y0)
-        W[:n, :n], W[:n, n : n + ny], W[:n, -1] = G, Mf, self.x0 - Mf @ self.y0
-        # u = u0 - L (xhat - x0) + Lr (r - r0)
-        W[n : n + nu, :n], W[n : n + nu, n : n + ny] = -L @ G, -L @ Mf
-        W[n : n + nu, n + ny : n + ny + nr] = Lr
+        W[:n, :n], W[:n, y_cols], W[:n, -1] = G, Mf, self.x0 - Mf @ self.y0
+        # u = u0 - L (xhat - x0) - Li q + Lr (r - r0)
+        W[n : n + nu, :n], W[n : n + nu, y_cols] = -L @ G, -L @ Mf
+        W[n : n + nu, n : n + ni] = -self.Li
+        W[n : n + nu, n + ni + ny : n + ni + ny + nr] = Lr
         W[n : n + nu, -1] = self.u0 + L @ Mf @ self.y0 - Lr @ self.r0
         W[n + nu, -1] = 1.0
         # innovation = y - y0 - C xpred
-        W[n + nu + 1 :, :n], W[n + nu + 1 :, n : n + ny], W[n + nu + 1 :, -1] = -C, np.eye(ny), -self.y0
+        W[n + nu + 1 :, :n], W[n + nu + 1 :, y_cols], W[n + nu + 1 :, -1] = -C, np.eye(ny), -self.y0
         # xpred' = Ad (xhat - x0) + Bd (u - u0)
         P = np.zeros((n, n + nu + 1))
         P[:, :n], P[:, n : n + nu], P[:, -1] = self.Ad, self.Bd, -self.Ad @ self.x0 - self.Bd @ self.u0
         self._W, self._P = W, P
         self._sizes = (n, nu, ny, nr)
+        self._ni = ni
 
     def reset(self) -> None:
         """Forget the previous run; the next measurement initializes the observer."""
         n, nu, ny, nr = self._sizes
-        self._w = np.zeros(n + ny + nr + 1)
+        self._w = np.zeros(n + self._ni + ny + nr + 1)
         self._w[-1] = 1.0
         self._v = np.zeros(n + nu + 1 + ny)
         self._started = False
@@ -165,6 +212,7 @@ class ObserverStateFeedback(ControllerBase):
 
     def step(self, t: float, y: np.ndarray, r: np.ndarray) -> np.ndarray:
         n, nu, ny, _ = self._sizes
+        ni = self._ni
         w = self._w
         if not self._started:
             # The first prediction is the smallest deviation consistent with
@@ -173,13 +221,17 @@ class ObserverStateFeedback(ControllerBase):
             # unmeasured states (and the input) with it.
             w[:n] = np.linalg.pinv(self.C) @ (y - self.y0)
             self._started = True
-        w[n : n + ny] = y
-        w[n + ny : -1] = r
+        w[n + ni : n + ni + ny] = y
+        w[n + ni + ny : -1] = r
         v = self._W @ w
         u = v[n : n + nu]
+        if ni:
+            unclamped = u.copy()
         np.maximum(u, self.low, out=u)
         np.minimum(u, self.high, out=u)
         np.matmul(self._P, v[: n + nu + 1], out=w[:n])
+        if ni and np.array_equal(u, unclamped):
+            w[n : n + ni] += self.sample_time * (r - y)
         self._v = v
         self.state_estimate = v[:n]
         return u
@@ -213,4 +265,13 @@ class ObserverStateFeedback(ControllerBase):
             "observer_poles_z": k.poles,
             "observer_poles_s": np.log(k.poles.astype(complex)) / self.sample_time,
             "operating_point": {"x0": self.x0, "u0": self.u0, "y0": self.y0, "r0": self.r0},
+            **(
+                {
+                    "Li": self.Li,
+                    "integral_weight": self.integral_weight,
+                    "closed_loop_poles_with_integral_z": self.integral_poles,
+                }
+                if self._ni
+                else {}
+            ),
         }

@@ -38,6 +38,7 @@ __all__ = [
     "Guide",
     "Lab",
     "Output",
+    "OutputMap",
     "Parameter",
     "Reference",
     "Requirement",
@@ -97,18 +98,41 @@ class Signal:
 
 @dataclass(frozen=True)
 class Output(Signal):
-    """A measured output: a MuJoCo sensor plus uniform noise of width ``noise_width`` (in [-w/2, w/2]).
+    """A measured output plus uniform noise of width ``noise_width`` (in [-w/2, w/2]).
 
+    It reads either a MuJoCo ``sensor`` (a name; ``"name[j]"`` picks entry j of
+    a multi-dimensional sensor) or one of the lab's ``state`` entries directly
+    (for states MuJoCo has no sensor for, such as a plugin's act entries).
     Uniform noise is the thesis's choice (random numbers in [-0.5, 0.5],
     scaled); its variance is ``noise_width**2 / 12``.
     """
 
     sensor: str = ""
+    state: str = ""
     noise_width: float = 0.0
+
+    def __post_init__(self):
+        if bool(self.sensor) == bool(self.state):
+            raise ValueError(f"output {self.name}: give exactly one of sensor= and state=")
 
     @property
     def noise_variance(self) -> float:
         return self.noise_width**2 / 12.0
+
+
+@dataclass(frozen=True)
+class OutputMap:
+    """Where each measured output comes from: entries of ``sensordata`` or of the state ``[qpos, qvel, act]``."""
+
+    size: int
+    sensor_index: np.ndarray
+    sensor_rows: np.ndarray
+    state_index: np.ndarray
+    state_rows: np.ndarray
+
+    def read(self, sensordata: np.ndarray, state: np.ndarray, out: np.ndarray) -> None:
+        out[self.sensor_rows] = sensordata[self.sensor_index]
+        out[self.state_rows] = state[self.state_index]
 
 
 @dataclass(frozen=True)
@@ -252,6 +276,21 @@ class Scenario:
     options: Mapping[str, Any] = field(default_factory=dict)
 
 
+def compiler_message(exc: Exception) -> str:
+    """MuJoCo's parser or compiler error as one line.
+
+    A plugin's own warning (its first line naming the plugin, e.g.
+    ``reglab.fourtank: config key 'A1' = -1 is out of range...``) says more
+    than the engine's "plugin->init failed", so it is preferred; MuJoCo also
+    repeats it truncated, which is dropped.
+    """
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    for line in lines:
+        if line.startswith("reglab."):
+            return line
+    return " ".join(lines) or type(exc).__name__
+
+
 def _format_value(v) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v)
 
@@ -281,6 +320,8 @@ class Lab(ABC):
     name: ClassVar[str]
     title: ClassVar[str]
     mjcf: ClassVar[str | None] = None
+    #: Whether the model names reglab's C plugins (they are loaded before compiling).
+    plugins: ClassVar[bool] = False
     parameters: ClassVar[tuple[Parameter, ...]] = ()
     parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"default": {}}
     default_parameter_set: ClassVar[str] = "default"
@@ -330,10 +371,13 @@ class Lab(ABC):
         from labs.assets import mjcf_path
 
         path = mjcf_path(self.mjcf)
+        if self.plugins:
+            from labs.plugins import load_plugins
+
+            load_plugins()
 
         def refuse(exc: Exception):
-            text = " ".join(str(exc).split()) or type(exc).__name__
-            return ReglabError(f"the MJCF of lab {self.name} ({path.name}) does not compile: {text}")
+            return ReglabError(f"the MJCF of lab {self.name} ({path.name}) does not compile: {compiler_message(exc)}")
 
         try:
             spec = mujoco.MjSpec.from_file(str(path))
@@ -427,15 +471,39 @@ class Lab(ABC):
         """The simulated plant the runner steps (a :class:`labs.plant.MujocoPlant` of ``self.model``)."""
         from labs.plant import MujocoPlant
 
-        return MujocoPlant(self.model, self.output_sensor_indices())
+        return MujocoPlant(self.model, self.output_map())
 
     def plant_timestep(self) -> float:
         """The physics time step in s."""
         return float(self.model.opt.timestep)
 
     def output_sensor_indices(self) -> np.ndarray:
-        index, _ = sensor_indices(self.model, [o.sensor for o in self.outputs])
-        return index
+        """Indices into ``sensordata`` of the outputs that read sensors (see :meth:`output_map`)."""
+        return self.output_map().sensor_index
+
+    def initial_control(self, scenario: Scenario) -> np.ndarray:
+        """``ctrl`` before the first sample: the default operating point's (fills delay buffers)."""
+        m = self.model
+        data = mujoco.MjData(m)
+        next(iter(self.operating_points.values())).apply(m, data)
+        return data.ctrl.copy()
+
+    def output_map(self) -> OutputMap:
+        """How the measured outputs are read from ``sensordata`` and the state."""
+        sensor_rows = [j for j, o in enumerate(self.outputs) if o.sensor]
+        state_rows = [j for j, o in enumerate(self.outputs) if o.state]
+        index, _ = sensor_indices(self.model, [self.outputs[j].sensor for j in sensor_rows])
+        if index.size != len(sensor_rows):
+            raise RuntimeError(f"lab {self.name}: each sensor output must name one entry (use 'name[j]')")
+        names = self.state_names
+        for j in state_rows:
+            if self.outputs[j].state not in names:
+                raise RuntimeError(f"lab {self.name}: output {self.outputs[j].name} reads unknown state")
+        state_index = [names.index(self.outputs[j].state) for j in state_rows]
+        as_array = lambda v: np.asarray(v, dtype=int)  # noqa: E731
+        return OutputMap(
+            len(self.outputs), as_array(index), as_array(sensor_rows), as_array(state_index), as_array(state_rows)
+        )
 
     def measurement_noise(self, rng: np.random.Generator, n_samples: int) -> np.ndarray:
         """Noise to add to the outputs at each sample: uniform in [-w/2, w/2] per output."""
@@ -485,15 +553,43 @@ class Lab(ABC):
         States are the lab's states, inputs its inputs, outputs its measured outputs (noise-free).
         """
         point = self.operating_point(at)
+        sensor_outputs = [o for o in self.outputs if o.sensor]
         kwargs = dict(
-            sensors=[o.sensor for o in self.outputs] or None,
+            sensors=[o.sensor for o in sensor_outputs],
             state_names=self.tangent_state_names(),
             input_names=self.input_names,
-            output_names=self.output_names or None,
+            output_names=[o.name for o in sensor_outputs],
         )
         if dt is None:
-            return linearize(self.model, point, **kwargs)
-        return linearize_discrete(self.model, point, dt=dt, **kwargs)
+            plant = linearize(self.model, point, **kwargs)
+        else:
+            plant = linearize_discrete(self.model, point, dt=dt, **kwargs)
+        if len(sensor_outputs) == len(self.outputs):
+            return plant
+        # Outputs that read a state directly: exact unit rows of C (in tangent coordinates).
+        m = self.model
+        C = np.zeros((len(self.outputs), plant.nstates))
+        D = np.zeros((len(self.outputs), plant.ninputs))
+        rows = iter(range(len(sensor_outputs)))
+        for j, o in enumerate(self.outputs):
+            if o.sensor:
+                k = next(rows)
+                C[j], D[j] = plant.C[k], plant.D[k]
+            else:
+                index = self.state_names.index(o.state)
+                if index < m.nq and m.nq != m.nv:
+                    raise ReglabError(f"output {o.name} reads a position of a model with quaternions; use a sensor")
+                C[j, index if index < m.nq else index - m.nq + m.nv] = 1.0
+        return control.ss(
+            plant.A,
+            plant.B,
+            C,
+            D,
+            plant.dt,
+            states=list(plant.state_labels),
+            inputs=list(plant.input_labels),
+            outputs=self.output_names,
+        )
 
     # ------------------------------------------------------------ control
     @abstractmethod
@@ -525,6 +621,10 @@ class Lab(ABC):
 
     def record_final(self, rec, trajectory, scenario: Scenario) -> None:
         """Log lab-specific entities once at the end of a recorded run (targets, paths, frequency responses)."""
+
+    def extra_views(self) -> list:
+        """Additional rerun blueprint views for what :meth:`record_final` logs (rerun.blueprint views)."""
+        return []
 
     def guides(self, trajectory, scenario: Scenario) -> list[Guide]:
         """Lines that show the spec's bounds beside the signals they bound (for recordings)."""

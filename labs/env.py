@@ -36,7 +36,7 @@ class LabTask(rl_control.Task):
     def __init__(self, lab: Lab, scenario: Scenario, seed: int = 0):
         self.random = np.random.RandomState(seed)
         self.lab, self.scenario = lab, scenario
-        self._sensor_index = lab.output_sensor_indices()
+        self._outputs = lab.output_map()
         self._widths = np.array([o.noise_width for o in lab.outputs], dtype=float)
         self._dofs = {}
 
@@ -61,8 +61,10 @@ class LabTask(rl_control.Task):
             physics.data.qfrc_applied[self._dofs[dist.name]] = dist.value if on else 0.0
 
     def get_observation(self, physics) -> collections.OrderedDict:
-        y = physics.data.sensordata[self._sensor_index]
-        y = y + (self.random.random_sample(y.shape) - 0.5) * self._widths
+        d = physics.data
+        y = np.empty(self._outputs.size)
+        self._outputs.read(d.sensordata, np.concatenate([d.qpos, d.qvel, d.act]), y)
+        y += (self.random.random_sample(y.shape) - 0.5) * self._widths
         return collections.OrderedDict((o.name, np.array([v])) for o, v in zip(self.lab.outputs, y, strict=True))
 
     def get_reward(self, physics) -> float:
@@ -80,7 +82,12 @@ def make_environment(
     overrides: dict[str, Any] | None = None,
     seed: int = 0,
 ) -> rl_control.Environment:
-    """A dm_env environment for ``lab``'s ``scenario``, stepping at the lab's control period."""
+    """A dm_env environment for ``lab``'s ``scenario``, stepping at the lab's control period.
+
+    A lab without a MuJoCo model gets the environment its ``make_environment(scenario, seed=)``
+    returns (for an LTI lab, :class:`labs.lti.LtiEnvironment`: same conventions, ``env.plant``
+    in place of ``env.physics``).
+    """
     from labs.registry import load_lab
 
     if isinstance(lab, Lab):
@@ -90,7 +97,11 @@ def make_environment(
         lab = load_lab(lab, params, overrides)
     scen = lab.scenario(scenario)
     if lab.model is None:
-        raise ReglabError(f"lab {lab.name} has no MuJoCo model, so no dm_control environment")
+        # A lab without a MuJoCo model (an LTI lab, labs.lti) may bring its own dm_env environment.
+        own = getattr(lab, "make_environment", None)
+        if own is None:
+            raise ReglabError(f"lab {lab.name} has no MuJoCo model, so no dm_control environment")
+        return own(scen, seed=seed)
     physics = lab.physics()
     return rl_control.Environment(
         physics, LabTask(lab, scen, seed), time_limit=scen.duration, control_timestep=lab.control_period

@@ -37,25 +37,42 @@ class MujocoPlant:
     instant (after ``mj_step`` alone, ``sensordata`` lags one physics step).
     """
 
-    def __init__(self, model: mujoco.MjModel, sensor_index: np.ndarray):
+    def __init__(self, model: mujoco.MjModel, outputs):
         self.model = model
         self.data = mujoco.MjData(model)
         self.nq, self.nv, self.na, self.nu = model.nq, model.nv, model.na, model.nu
         self.state_size = self.nq + self.nv + self.na
-        self.sensor_index = np.asarray(sensor_index, dtype=int)
-        # Most labs' outputs are consecutive sensors: one slice, no gather.
-        contiguous = self.sensor_index.size and np.array_equal(
-            self.sensor_index, np.arange(self.sensor_index[0], self.sensor_index[0] + self.sensor_index.size)
+        self.outputs = outputs
+        index = outputs.sensor_index
+        # Most labs' outputs are consecutive sensors, in order: one slice, no gather.
+        plain = (
+            index.size
+            and outputs.state_rows.size == 0
+            and np.array_equal(outputs.sensor_rows, np.arange(index.size))
+            and np.array_equal(index, np.arange(index[0], index[0] + index.size))
         )
-        self._sensor_slice = slice(int(self.sensor_index[0]), int(self.sensor_index[-1]) + 1) if contiguous else None
+        self._sensor_slice = slice(int(index[0]), int(index[-1]) + 1) if plain else None
         if mujoco.mj_stateSize(model, _STATE) != self.state_size:
             raise RuntimeError("mjSTATE_QPOS | QVEL | ACT does not have nq + nv + na entries")
         self.timestep = float(model.opt.timestep)
 
-    def reset(self, qpos: np.ndarray, qvel: np.ndarray, act: np.ndarray) -> None:
+    def reset(self, qpos: np.ndarray, qvel: np.ndarray, act: np.ndarray, ctrl: np.ndarray | None = None) -> None:
+        """Start at ``(qpos, qvel, act)``; ``ctrl`` also fills the delay buffers of delayed actuators.
+
+        Without the fill, a delayed actuator would apply zeros (the empty
+        buffer) until its first delay has passed, not the control the plant was
+        resting under.
+        """
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[:], d.qvel[:], d.act[:] = qpos, qvel, act
+        if ctrl is not None:
+            d.ctrl[:] = ctrl
+            for actuator in range(m.nu):
+                if m.actuator_historyadr[actuator] >= 0:
+                    adr, num = m.actuator_ctrladr[actuator], m.actuator_ctrlnum[actuator]
+                    samples = m.actuator_history[actuator, 0]
+                    mujoco.mj_initCtrlHistory(m, d, actuator, None, np.tile(ctrl[adr : adr + num], samples))
         mujoco.mj_forward(m, d)
         self._warnings = self._warning_counts()
 
@@ -66,12 +83,12 @@ class MujocoPlant:
         """``[qpos, qvel, act]`` into ``out``."""
         mujoco.mj_getState(self.model, self.data, out, _STATE)
 
-    def read_outputs(self, out: np.ndarray, noise: np.ndarray) -> None:
-        """The output sensors plus ``noise`` into ``out``."""
+    def read_outputs(self, out: np.ndarray, noise: np.ndarray, state: np.ndarray) -> None:
+        """The measured outputs plus ``noise`` into ``out``; ``state`` is the row just read by read_state."""
         if self._sensor_slice is not None:
             np.add(self.data.sensordata[self._sensor_slice], noise, out=out)
         else:
-            np.take(self.data.sensordata, self.sensor_index, out=out)
+            self.outputs.read(self.data.sensordata, state, out)
             out += noise
 
     def set_generalized_force(self, dof: int, value: float) -> None:

@@ -155,6 +155,7 @@ class Recorder:
             contents = [signal_entity(c) for c in cols]
             contents += [f"/signals/guide/{g.name}" for g in guides if g.signal in cols]
             views.append(rrb.TimeSeriesView(name=title, origin="/signals", contents=contents))
+        views.extend(self.lab.extra_views())
         series = rrb.Vertical(*views) if len(views) <= 6 else rrb.Grid(*views)
         if self.model is None:
             return rrb.Blueprint(series, collapse_panels=True)

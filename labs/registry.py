@@ -13,7 +13,9 @@ __all__ = ["LABS", "lab_class", "lab_names", "load_lab"]
 
 #: Lab name -> "module:class".  One lab = one MJCF file + one module.
 LABS: dict[str, str] = {
-    "pendulum": "labs.pendulum:PendulumLab",
+    "dc_motor": "labs.dc_motor:DCMotorLab",  # Lab 1
+    "pendulum": "labs.pendulum:PendulumLab",  # Lab 3
+    "tanks": "labs.tanks:TanksLab",  # Lab 4
 }
 
 

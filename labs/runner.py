@@ -244,7 +244,7 @@ def simulate(
                     events.setdefault(i, []).append((dof, value))
 
     qpos, qvel, act = lab.initial_physics_state(scenario)
-    plant.reset(qpos, qvel, act)
+    plant.reset(qpos, qvel, act, lab.initial_control(scenario))
     if hasattr(controller, "reset"):
         _call(controller.reset, "reset()", None, traj, 0)
     step = controller.step
@@ -299,7 +299,7 @@ def simulate(
 
     for i in range(n):
         plant.read_state(X[i])
-        plant.read_outputs(Y[i], noise[i])
+        plant.read_outputs(Y[i], noise[i], X[i])
         t_now = times[i]
         try:
             u = step(t_now, y_view[i], r_view[i])

@@ -58,8 +58,8 @@ def test_list(capsys):
     assert code == 0
     assert "pendulum" in out and "balance" in out and "thesis, physical" in out
     code, out, _ = cli(capsys, "list", "--json")
-    entry = json.loads(out)["labs"][0]
-    assert entry["name"] == "pendulum" and entry["parameters"]["m"]["unit"] == "kg"
+    entry = next(e for e in json.loads(out)["labs"] if e["name"] == "pendulum")
+    assert entry["parameters"]["m"]["unit"] == "kg" and entry["default_scenario"] == "balance"
 
 
 def test_run_json_is_one_object_with_everything(capsys, tmp_path):
@@ -128,7 +128,7 @@ def test_student_controller_from_a_file(capsys, tmp_path):
 
 
 BAD_INPUT = [
-    (["run", "pendulm"], "unknown lab 'pendulm'; use one of pendulum"),
+    (["run", "pendulm"], "unknown lab 'pendulm'; use one of dc_motor, pendulum, tanks"),
     (["run", "pendulum", "--scenario", "swing"], "unknown scenario 'swing' for lab pendulum; use one of balance"),
     (["run", "pendulum", "--params", "moon"], "unknown parameter set 'moon'"),
     (["run", "pendulum", "--set", "mass=2"], "unknown parameter 'mass'"),

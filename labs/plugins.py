@@ -1,0 +1,76 @@
+"""Loading reglab's MuJoCo engine plugins (``reglab.fourtank``, ``reglab.dcmotor``).
+
+The plugins are C code in ``plugins/``, compiled by the package build
+(CMakeLists.txt) into ``libreglab_plugins.so`` inside the installed ``labs``
+package.  A lab whose model names them calls :func:`load_plugins` before
+compiling (``Lab.plugins = True`` does that).  The library refuses to run in a
+MuJoCo other than the one it was compiled against: this module checks first
+and says so in one line, naming both versions.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.resources
+import os
+from pathlib import Path
+
+import mujoco
+
+from analysis.errors import ReglabError
+
+__all__ = ["LIBRARY_NAME", "load_plugins", "plugin_library_path", "version_text"]
+
+LIBRARY_NAME = "libreglab_plugins.so"
+_loaded: Path | None = None
+
+
+def version_text(version: int) -> str:
+    """MuJoCo's integer version (4000001) as text (4.0.1)."""
+    return f"{version // 1000000}.{version // 1000 % 1000}.{version % 1000}"
+
+
+def _candidates() -> list[Path]:
+    found = []
+    override = os.environ.get("REGLAB_PLUGIN_LIBRARY")
+    if override:
+        found.append(Path(override))
+    try:
+        found.append(Path(str(importlib.resources.files("labs") / LIBRARY_NAME)))
+    except (ModuleNotFoundError, TypeError):
+        pass
+    found.append(Path(__file__).resolve().parent / LIBRARY_NAME)
+    return found
+
+
+def plugin_library_path() -> Path:
+    """The compiled plugin library; ReglabError saying how to build it when there is none."""
+    candidates = _candidates()
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise ReglabError(
+        f"reglab's MuJoCo plugins ({LIBRARY_NAME}) are not built; build them by installing reglab from its "
+        f"checkout: `make test` or `pip install -e .` (looked in {', '.join(str(p.parent) for p in candidates)})"
+    )
+
+
+def load_plugins() -> Path:
+    """Register reglab's plugins with MuJoCo (once per process) and return the library's path."""
+    global _loaded
+    if _loaded is not None:
+        return _loaded
+    path = plugin_library_path()
+    try:
+        library = ctypes.CDLL(str(path))
+    except OSError as exc:
+        raise ReglabError(f"reglab's plugin library {path} does not load: {exc}; rebuild it (make)") from None
+    built, running = library.reglab_plugins_mujoco_version(), mujoco.mj_version()
+    if built != running:
+        raise ReglabError(
+            f"reglab's plugins were built against MuJoCo {version_text(built)} but MuJoCo {version_text(running)} "
+            "is loaded; rebuild them against the MuJoCo you run (make, or pip install -e .)"
+        )
+    mujoco.mj_loadPluginLibrary(str(path))
+    _loaded = path
+    return path

@@ -1,0 +1,523 @@
+"""Lab 4: the four-tank process under LQ state feedback on a Kalman observer (thesis 3.5).
+
+Four coupled tanks and two pumps (``assets/mjcf/tanks.xml``, dynamics in the C
+plugin ``reglab.fourtank``)::
+
+    dx1/dt = -a1/A1 sqrt(2 g x1) + a3/A1 sqrt(2 g x3) + gamma1 k1/A1 u1
+    dx2/dt = -a2/A2 sqrt(2 g x2) + a4/A2 sqrt(2 g x4) + gamma2 k2/A2 u2
+    dx3/dt = -a3/A3 sqrt(2 g x3) + (1 - gamma2) k2/A3 u2
+    dx4/dt = -a4/A4 sqrt(2 g x4) + (1 - gamma1) k1/A4 u1                      (3.11)
+
+Only the lower levels x1, x2 are measured (with uniform noise); a Kalman
+observer estimates all four and the controller acts in deviation coordinates
+around the operating point (x0, u0).
+
+Parameter sets
+--------------
+``thesis``
+    a_i/A_i = 0.02, gamma = 0.3, k_i/A_i = 0.1, g = 9.81, pumps at u0 = [1, 1]:
+    the operating point x0 = [1.27421, 1.27421, 0.624363, 0.624363] and the
+    linearization (3.12).  The thesis gives only the ratios, so A_i = 1.  With
+    gamma1 + gamma2 = 0.6 < 1 this set is non-minimum phase (a zero at
+    +0.0747 rad/s), which the thesis does not mention.
+``johansson-minimum-phase`` / ``johansson-non-minimum-phase``
+    Johansson's P- and P+ (his cm converted to m): gamma1 + gamma2 > 1 puts both
+    transmission zeros in the left half plane, gamma1 + gamma2 < 1 one in the
+    right.  Their operating points are computed from their pump voltages
+    (3.00 V, 3.15 V) by :meth:`TanksLab.levels_for_pumps`; Johansson's paper
+    lists measured levels (12.4, 12.7, 1.8, 1.4 cm for P-), which differ from
+    his model's by a few percent, and so from ours.
+
+The thesis's design, reproduced and corrected
+---------------------------------------------
+LQ with Q1 = 1000 I on z = [x1, x2] (M = C) and Q2 = I, and the prefilter
+``Lr = (M (B L - A)^-1 B)^-1``, give the thesis's L and Lr to 1e-5 from the
+MuJoCo model's own linearization.  Its Kalman gain K (every entry of the top
+two rows 0.687759, of the bottom two 0.0262125) "for noise matrices not
+stated" is reproduced to 1e-6 by ``SolveARES[A, C^T, N^T, R1, R2]`` with
+N = [1, 1, 0, 0]^T, R1 = 1, R2 = I: the same transposition slip as in Lab 3 (the
+filter equation needs A^T there).  The correct Kalman gain for that noise
+model is printed in ``design`` as ``K_thesis_noise_model``; ``tests/test_tanks.py``
+checks both claims.
+
+The default controller is :class:`controllers.ObserverStateFeedback` at 1 Hz
+(closed-loop poles of the thesis's design at -0.075 ... -0.95 rad/s): discrete
+LQ on the sampled continuous cost with the thesis's weights, the static
+prefilter, and a discrete Kalman observer with process noise on every level
+(N = I, intensity ``process_noise`` = 1e-5 m^2/s) and the true per-sample
+measurement variance.  That observer is low-pass from the measured levels to
+the estimates (thesis fig 3.9; the lab computes its frequency response and
+stores it in the recording under ``/observer_frequency_response``).
+
+Scenarios and their spec (reglab's choice)
+------------------------------------------
+All start from empty tanks (Modelica's default start values, which the
+thesis's figures 3.12-3.13 appear to use) and run 600 s.
+
+``operating-point``
+    r = x0[:2] (1.27421 in the thesis's set): the levels converge to it (fig 3.12).
+``far``
+    r = 4 (fig 3.13): the controller designed at x0 leaves a static error
+    because its observer's linear model is wrong this far from x0 and biases
+    the estimates it feeds back: 1.1 % with the default observer, 1.21 % with
+    the thesis's own L, Lr and K (``tests/test_tanks.py`` solves for that
+    equilibrium), and more the more the observer trusts its model (5.8 % at
+    process_noise = 1e-7).  The thesis calls it "fairly large"; it is about a
+    percent.  The spec is the same as everywhere -- and this scenario fails it,
+    on purpose: the error is reported as the metric ``static_error``, not hidden.
+``integral``
+    r = 4 with integral action on the measured levels (the LQ design augmented
+    with the integrals of r - y, weight ``integral_weight``): the error goes
+    to zero with the pumps inside their range.
+
+Spec: ``static_error`` (largest |r - x| of x1, x2 over the last 60 s, in % of
+r) <= 0.2 %; ``settling_time`` (both levels inside 2 % of r) <= 300 s;
+``pump_margin`` (smallest distance of the final pump voltages from their
+limits) >= 0.05 V, i.e. the loop does not end saturated.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+import rerun as rr
+
+from analysis import OperatingPoint, ReglabError, settling_time, solve_are
+from controllers import ObserverStateFeedback
+from labs.core import Guide, Lab, Output, Parameter, Reference, Requirement, Scenario, Signal, Spec
+from labs.physics import Physics
+from labs.trajectory import Trajectory
+
+__all__ = ["TanksLab", "TanksPhysics", "levels_for_pumps", "pumps_for_levels"]
+
+# Johansson's laboratory process, converted from his cm, s, V to SI: A_i 28 / 32 cm^2, a_i 0.071 / 0.057
+# cm^2, k_i in cm^3/(V s), tanks 20 cm tall.
+_JOHANSSON = {
+    "A1": 28e-4,
+    "A2": 32e-4,
+    "A3": 28e-4,
+    "A4": 32e-4,
+    "a1": 0.071e-4,
+    "a2": 0.057e-4,
+    "a3": 0.071e-4,
+    "a4": 0.057e-4,
+    "g": 9.81,
+    "pump_max": 10.0,
+    "tank_height": 0.20,
+    "noise_width": 0.001,
+}
+_AREAS = ("A1", "A2", "A3", "A4")
+_OUTLETS = ("a1", "a2", "a3", "a4")
+
+
+def levels_for_pumps(params: Mapping[str, float], u1: float, u2: float) -> np.ndarray:
+    """The steady-state levels ``[x1, x2, x3, x4]`` for constant pump voltages ``u1, u2``.
+
+    From (3.11) at rest: the upper tanks drain what their pump sends them, the
+    lower tanks that plus their own share: ``a_i sqrt(2 g x_i) = inflow_i``.
+    """
+    p = params
+    k1, k2, g1, g2 = p["k1"], p["k2"], p["gamma1"], p["gamma2"]
+    inflow3, inflow4 = (1 - g2) * k2 * u2, (1 - g1) * k1 * u1
+    inflow1, inflow2 = inflow3 + g1 * k1 * u1, inflow4 + g2 * k2 * u2
+    flows = np.array([inflow1, inflow2, inflow3, inflow4])
+    if np.any(flows < 0):
+        raise ReglabError(f"pump voltages ({u1:g}, {u2:g}) V drive water out of a tank; use voltages >= 0")
+    outlets = np.array([p[k] for k in _OUTLETS])
+    return (flows / outlets) ** 2 / (2 * p["g"])
+
+
+def pumps_for_levels(params: Mapping[str, float], x1: float, x2: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pump voltages ``[u1, u2]`` and all four levels that hold the lower levels at ``x1, x2``.
+
+    The outflows of the lower tanks ``a_i sqrt(2 g x_i)`` must equal their
+    inflows, which are linear in u: ``[[gamma1 k1, (1 - gamma2) k2], [(1 - gamma1) k1, gamma2 k2]] u``.
+    Raises ReglabError when no nonnegative voltages within the pumps' range do
+    it (or when gamma1 + gamma2 = 1 makes the two levels inseparable).
+    """
+    p = params
+    if x1 < 0 or x2 < 0:
+        raise ReglabError(f"levels ({x1:g}, {x2:g}) must be >= 0")
+    k1, k2, g1, g2 = p["k1"], p["k2"], p["gamma1"], p["gamma2"]
+    mix = np.array([[g1 * k1, (1 - g2) * k2], [(1 - g1) * k1, g2 * k2]])
+    if abs(np.linalg.det(mix)) < 1e-12 * max(1.0, np.abs(mix).max() ** 2):
+        raise ReglabError("gamma1 + gamma2 = 1: the pumps cannot set x1 and x2 independently")
+    outflow = np.array([p["a1"] * math.sqrt(2 * p["g"] * x1), p["a2"] * math.sqrt(2 * p["g"] * x2)])
+    u = np.linalg.solve(mix, outflow)
+    if np.any(u < -1e-12) or np.any(u > p["pump_max"] + 1e-12):
+        raise ReglabError(
+            f"levels x1 = {x1:g}, x2 = {x2:g} need pump voltages ({u[0]:.4g}, {u[1]:.4g}) V, outside the pumps' "
+            f"range [0, {p['pump_max']:g}] V"
+        )
+    u = np.clip(u, 0.0, p["pump_max"])
+    return u, levels_for_pumps(p, *u)
+
+
+class TanksPhysics(Physics):
+    """Named physical quantities of the four-tank model."""
+
+    def levels(self) -> np.ndarray:
+        """x1..x4 (the set's length unit)."""
+        return self.data.act.copy()
+
+    def pump_flows(self) -> np.ndarray:
+        """k_j u_j (volume per second) of both pumps (the plugin's actuator forces)."""
+        return self.data.actuator_force.copy()
+
+
+class TanksLab(Lab):
+    """Four-tank process: LQ on a Kalman observer around an operating point (thesis Lab 4)."""
+
+    name = "tanks"
+    title = "four-tank process: LQ + Kalman observer around an operating point (thesis 3.5)"
+    mjcf = "tanks.xml"
+    plugins = True
+    physics_class = TanksPhysics
+    parameters = (
+        *(Parameter(k, 1.0, "m^2", f"cross section of tank {k[1]}", 1e-9, 1e9) for k in _AREAS),
+        *(Parameter(k, 0.02, "m^2", f"outlet cross section of tank {k[1]}", 0.0, 1e9) for k in _OUTLETS),
+        Parameter("k1", 0.1, "m^3/(V s)", "pump 1 gain", 0.0, 1e9),
+        Parameter("k2", 0.1, "m^3/(V s)", "pump 2 gain", 0.0, 1e9),
+        Parameter("gamma1", 0.3, "", "valve 1: fraction of pump 1's flow into tank 1", 0.0, 1.0),
+        Parameter("gamma2", 0.3, "", "valve 2: fraction of pump 2's flow into tank 2", 0.0, 1.0),
+        Parameter("g", 9.81, "m/s^2", "gravitational acceleration", 1e-9, 1e6),
+        Parameter("pump1_op", 1.0, "V", "pump 1 voltage at the operating point", 0.0, 1e3),
+        Parameter("pump2_op", 1.0, "V", "pump 2 voltage at the operating point", 0.0, 1e3),
+        Parameter("pump_max", 10.0, "V", "pump voltage range [0, pump_max]", 1e-6, 1e3),
+        Parameter("tank_height", 5.0, "m", "tank height (for drawing; levels are not limited)", 1e-9, 1e9),
+        Parameter("far_reference", 4.0, "m", "the lower levels' reference in scenarios far and integral", 0.0, 1e9),
+        Parameter("noise_width", 0.01, "m", "level measurement noise uniform in [-w/2, w/2]", 0.0, 1e9),
+        Parameter("control_period", 1.0, "s", "controller sample time", 1e-3, 100.0),
+        Parameter("timestep", 0.1, "s", "physics time step", 1e-4, 10.0),
+        Parameter("q_level", 1000.0, "1/m^2", "LQ weight on x1, x2 (Q1 = q_level I)", 0.0, 1e12),
+        Parameter("q_pump", 1.0, "1/V^2", "LQ weight on the pump voltages (Q2 = q_pump I)", 1e-12, 1e12),
+        Parameter("integral_weight", 0.1, "1/(m^2 s^2)", "LQ weight on the integrated level errors", 0.0, 1e12),
+        Parameter("process_noise", 1e-5, "m^2/s", "Kalman R1: intensity of random inflows on each level", 1e-15, 1e9),
+    )
+    parameter_sets: ClassVar[dict[str, dict[str, float]]] = {
+        "thesis": {},
+        "johansson-minimum-phase": {
+            **_JOHANSSON,
+            "k1": 3.33e-6,
+            "k2": 3.35e-6,
+            "gamma1": 0.70,
+            "gamma2": 0.60,
+            "pump1_op": 3.0,
+            "pump2_op": 3.0,
+            "far_reference": 0.17,
+            "q_level": 1e4,
+            "integral_weight": 1e3,
+            "process_noise": 1e-6,
+        },
+        "johansson-non-minimum-phase": {
+            **_JOHANSSON,
+            "k1": 3.14e-6,
+            "k2": 3.29e-6,
+            "gamma1": 0.43,
+            "gamma2": 0.34,
+            "pump1_op": 3.15,
+            "pump2_op": 3.15,
+            "far_reference": 0.16,
+            "q_level": 1e4,
+            "integral_weight": 100.0,
+            "process_noise": 1e-6,
+        },
+    }
+    default_parameter_set = "thesis"
+    default_scenario = "operating-point"
+    max_duration = 1e6
+
+    # ------------------------------------------------------------------ model
+    def edit_model(self, spec: mujoco.MjSpec) -> None:
+        p = self.params
+        spec.option.timestep = p["timestep"]
+        keys = (*_AREAS, *_OUTLETS, "k1", "k2", "gamma1", "gamma2", "g")
+        spec.plugins[0].config = {key: repr(float(p[key])) for key in keys}
+        for name in ("pump1", "pump2"):
+            spec.actuator(name).ctrlrange = [0.0, p["pump_max"]]
+
+    def levels_for_pumps(self, u1: float, u2: float) -> np.ndarray:
+        """Steady-state levels for constant pump voltages (see :func:`levels_for_pumps`)."""
+        return levels_for_pumps(self.params, u1, u2)
+
+    def pumps_for_levels(self, x1: float, x2: float) -> tuple[np.ndarray, np.ndarray]:
+        """Pump voltages and all four levels holding x1, x2 (see :func:`pumps_for_levels`)."""
+        return pumps_for_levels(self.params, x1, x2)
+
+    @property
+    def x0(self) -> np.ndarray:
+        """The operating point's levels."""
+        return self.levels_for_pumps(self.params["pump1_op"], self.params["pump2_op"])
+
+    @property
+    def u0(self) -> np.ndarray:
+        return np.array([self.params["pump1_op"], self.params["pump2_op"]])
+
+    def analytic_linearization(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C) of (3.11) at x0: d/dx (a sqrt(2 g x)) = a sqrt(2 g) / (2 sqrt(x)) = a g / sqrt(2 g x)."""
+        p, x = self.params, self.x0
+        c = [p[a] * p["g"] / math.sqrt(2 * p["g"] * xi) / p[A] for a, A, xi in zip(_OUTLETS, _AREAS, x, strict=True)]
+        A = np.diag([-c[0], -c[1], -c[2], -c[3]])
+        A[0, 2] = p["a3"] * p["g"] / math.sqrt(2 * p["g"] * x[2]) / p["A1"]
+        A[1, 3] = p["a4"] * p["g"] / math.sqrt(2 * p["g"] * x[3]) / p["A2"]
+        B = np.array(
+            [
+                [p["gamma1"] * p["k1"] / p["A1"], 0.0],
+                [0.0, p["gamma2"] * p["k2"] / p["A2"]],
+                [0.0, (1 - p["gamma2"]) * p["k2"] / p["A3"]],
+                [(1 - p["gamma1"]) * p["k1"] / p["A4"], 0.0],
+            ]
+        )
+        return A, B, np.eye(4)[:2]
+
+    # ---------------------------------------------------------------- signals
+    def make_states(self) -> Sequence[Signal]:
+        unit = "m"
+        return tuple(Signal(f"x{i}", unit, f"level of tank {i}", limit=1e9) for i in range(1, 5))
+
+    def make_inputs(self) -> Sequence[Signal]:
+        return (Signal("u1", "V", "pump 1 voltage"), Signal("u2", "V", "pump 2 voltage"))
+
+    def make_outputs(self) -> Sequence[Output]:
+        unit, w = "m", self.params["noise_width"]
+        return (
+            Output("x1", unit, "measured level 1", state="x1", noise_width=w),
+            Output("x2", unit, "measured level 2", state="x2", noise_width=w),
+        )
+
+    def make_references(self) -> Sequence[Signal]:
+        unit = "m"
+        return (Signal("x1_ref", unit, "reference for x1"), Signal("x2_ref", unit, "reference for x2"))
+
+    def make_operating_points(self) -> Mapping[str, OperatingPoint]:
+        return {
+            "x0": OperatingPoint(
+                act=self.x0, ctrl=self.u0, name="x0", description="the levels the operating-point pump voltages hold"
+            )
+        }
+
+    def derived_signals(self) -> Sequence[Signal]:
+        return (Signal("pump1_flow", "m^3/s", "k1 u1"), Signal("pump2_flow", "m^3/s", "k2 u2"))
+
+    def compute_derived(self, trajectory: Trajectory, start: int, stop: int) -> np.ndarray:
+        u = trajectory.values("input")[start:stop]
+        return u * np.array([self.params["k1"], self.params["k2"]])
+
+    # -------------------------------------------------------------- scenarios
+    def make_scenarios(self) -> Mapping[str, Scenario]:
+        unit = "m"
+        spec = Spec(
+            (
+                Requirement("static_error", 0.2, "<=", "%", "largest |r - x| of x1, x2 over the last 60 s", "state.x1"),
+                Requirement("settling_time", 300.0, "<=", "s", "both lower levels inside 2 % of r", "state.x1"),
+                Requirement(
+                    "pump_margin", 0.05, ">=", "V", "final pump voltages' distance from their limits", "input.u1"
+                ),
+            )
+        )
+        empty = {f"x{i}": 0.0 for i in range(1, 5)}
+        r0 = tuple(float(v) for v in self.x0[:2])
+        far = (self.params["far_reference"],) * 2
+        return {
+            "operating-point": Scenario(
+                "operating-point",
+                f"from empty tanks to r = x0[:2] = {r0[0]:.6g} {unit}",
+                600.0,
+                Reference(r0),
+                spec,
+                empty,
+            ),
+            "far": Scenario(
+                "far",
+                f"from empty tanks to r = {far[0]:g} {unit}, far from x0: a large static error",
+                600.0,
+                Reference(far),
+                spec,
+                empty,
+            ),
+            "integral": Scenario(
+                "integral",
+                f"r = {far[0]:g} {unit} with integral action: no static error",
+                600.0,
+                Reference(far),
+                spec,
+                empty,
+                options={"integral": True},
+            ),
+        }
+
+    def initial_control(self, scenario: Scenario) -> np.ndarray:
+        return np.zeros(2)
+
+    # -------------------------------------------------------------- control
+    def default_controller(self, scenario: Scenario) -> ObserverStateFeedback:
+        p = self.params
+        x0 = self.x0
+        C = np.eye(4)[:2]
+        return ObserverStateFeedback(
+            self.linearize("x0"),
+            p["control_period"],
+            Q1=p["q_level"] * np.eye(2),
+            Q2=p["q_pump"] * np.eye(2),
+            R1=p["process_noise"] * np.eye(4),
+            R2=max(self.outputs[0].noise_variance, 1e-15) * np.eye(2),
+            M=C,
+            x0=x0,
+            u0=self.u0,
+            y0=x0[:2],
+            r0=x0[:2],
+            input_limits=self.input_limits,
+            integral_weight=p["integral_weight"] if scenario.options.get("integral") else None,
+        )
+
+    def thesis_kalman_gain(self) -> np.ndarray:
+        """The thesis's published K, as it computed it: ``SolveARES[A, C^T, N^T, R1, R2]`` (A, not A^T).
+
+        N = [1, 1, 0, 0]^T, R1 = 1, R2 = I; see the module docstring.
+        """
+        A, _, C = self.analytic_linearization()
+        N = np.array([[1.0], [1.0], [0.0], [0.0]])
+        return solve_are(A, C.T, N.T, [[1.0]], np.eye(2)) @ C.T
+
+    def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
+        p = self.params
+        e = state[:2] - reference
+        du = inputs - self.u0
+        return float(p["q_level"] * e @ e + p["q_pump"] * du @ du)
+
+    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+        t = trajectory.time
+        r = trajectory.values("reference")[-1]
+        X, U = trajectory.values("state"), trajectory.values("input")
+        tail = t >= t[-1] - 60.0
+        if t[-1] < 120.0:
+            return {"static_error": math.nan, "settling_time": math.nan, "pump_margin": math.nan}
+        errors = [100 * abs(float(np.mean(r[j] - X[tail, j]))) / max(abs(r[j]), 1e-12) for j in range(2)]
+        settle = max(settling_time(t, X[:, j], float(r[j]), initial=0.0) for j in range(2))
+        final_u = U[tail].mean(axis=0)
+        margin = float(min(np.min(final_u), np.min(self.params["pump_max"] - final_u)))
+        return {
+            "static_error": max(errors),
+            "settling_time": settle,
+            "pump_margin": margin,
+            "static_error_x1": errors[0],
+            "static_error_x2": errors[1],
+        }
+
+    def guides(self, trajectory: Trajectory, scenario: Scenario) -> list[Guide]:
+        t_end = float(trajectory.time[-1])
+        r = trajectory.values("reference")[-1]
+        settle = min(300.0, t_end)
+        span = np.array([settle, t_end])
+        guides = []
+        for j in range(2):
+            for side, sign in (("upper", 1), ("lower", -1)):
+                guides.append(
+                    Guide(f"x{j + 1}_band_{side}", f"state.x{j + 1}", span, np.full(2, r[j] * (1 + sign * 0.02)))
+                )
+        for j in range(2):
+            guides.append(
+                Guide(f"u{j + 1}_max", f"input.u{j + 1}", np.array([0.0, t_end]), np.full(2, self.params["pump_max"]))
+            )
+        return guides
+
+    def panels(self) -> list[tuple[str, list[str]]]:
+        unit = "m"
+        panels = [
+            (
+                f"lower levels x1, x2 [{unit}]",
+                [
+                    "state.x1",
+                    "estimate.x1",
+                    "output.x1",
+                    "reference.x1_ref",
+                    "state.x2",
+                    "estimate.x2",
+                    "output.x2",
+                    "reference.x2_ref",
+                ],
+            ),
+            (f"upper levels x3, x4 [{unit}]", ["state.x3", "estimate.x3", "state.x4", "estimate.x4"]),
+            ("pump voltages [V]", ["input.u1", "input.u2"]),
+            ("pump flows", ["derived.pump1_flow", "derived.pump2_flow"]),
+        ]
+        return panels
+
+    # ----------------------------------------------------------- recording
+    _TANK_XY: ClassVar = ((-0.4, 0.0), (0.4, 0.0), (-0.4, 0.0), (0.4, 0.0))
+    _TANK_BASE: ClassVar = (0.0, 0.0, 1.4, 1.4)
+
+    def record_block(self, rec, trajectory: Trajectory, start: int, stop: int) -> None:
+        """The water in each tank, as a box whose height follows the level (drawn 1 m = one tank height)."""
+        rows = np.arange(start, stop)
+        scale = 1.0 / self.params["tank_height"]
+        levels = np.clip(trajectory.values("state")[start:stop], 0.0, None) * scale
+        indexes = [
+            rr.TimeColumn("step", sequence=rows.astype(np.int64)),
+            rr.TimeColumn("sim_time", duration=np.array(trajectory.time[start:stop], dtype=np.float64)),
+        ]
+        for i in range(4):
+            (x, y), base = self._TANK_XY[i], self._TANK_BASE[i]
+            height = levels[:, i]
+            centers = np.column_stack([np.full(rows.size, x), np.full(rows.size, y), base + height / 2])
+            half = np.column_stack([np.full(rows.size, 0.14), np.full(rows.size, 0.14), height / 2])
+            rec.send_columns(
+                f"/world/water{i + 1}", indexes=indexes, columns=rr.Boxes3D.columns(centers=centers, half_sizes=half)
+            )
+
+    def record_final(self, rec, trajectory: Trajectory, scenario: Scenario) -> None:
+        for i in range(4):
+            rec.log(
+                f"/world/water{i + 1}",
+                rr.Boxes3D.from_fields(colors=[[40, 110, 220, 200]], fill_mode="solid"),
+                static=True,
+            )
+        self._record_observer_frequency_response(rec, scenario)
+
+    def observer_frequency_response(self, scenario: Scenario | None = None, omega: np.ndarray | None = None):
+        """The default observer's frequency response (thesis fig 3.9), as data.
+
+        Returns ``(omega, gains)`` with ``omega`` in rad/s and ``gains`` a dict
+        mapping ``"u1->x1"`` etc. (from each pump voltage and each measured
+        level to each estimated level) to complex responses of the discrete
+        observer ``xhat[k+1] = (Ad - K C) xhat + Bd u + K y`` at z = exp(j omega Ts).
+        """
+        ctrl = self.default_controller(scenario or self.scenario(None))
+        ts = ctrl.sample_time
+        omega = np.logspace(-4, math.log10(math.pi / ts), 200) if omega is None else np.asarray(omega, float)
+        K = ctrl.kalman_design.gain
+        F = ctrl.Ad - K @ ctrl.C
+        inputs = np.hstack([ctrl.Bd, K])
+        names = ["u1", "u2", "y1", "y2"]
+        gains = {}
+        eye = np.eye(4)
+        responses = np.array([np.linalg.solve(np.exp(1j * w * ts) * eye - F, inputs) for w in omega])
+        for j, src in enumerate(names):
+            for i in range(4):
+                gains[f"{src}->x{i + 1}"] = responses[:, i, j]
+        return omega, gains
+
+    def extra_views(self) -> list:
+        import rerun.blueprint as rrb
+
+        return [
+            rrb.TimeSeriesView(
+                name="observer frequency response [dB] (timeline frequency_mrad_per_s)",
+                origin="/observer_frequency_response",
+            )
+        ]
+
+    def _record_observer_frequency_response(self, rec, scenario: Scenario) -> None:
+        omega, gains = self.observer_frequency_response(scenario)
+        # A timeline of its own: frequency in mrad/s (rerun timelines are integer sequences).
+        index = [rr.TimeColumn("frequency_mrad_per_s", sequence=np.round(omega * 1e3).astype(np.int64))]
+        for name, g in gains.items():
+            entity = f"/observer_frequency_response/{name.replace('->', '_to_')}"
+            rec.log(entity, rr.SeriesLines(names=[f"|{name}| [dB]"]), static=True)
+            rec.send_columns(
+                entity, indexes=index, columns=rr.Scalars.columns(scalars=20 * np.log10(np.abs(g) + 1e-300))
+            )

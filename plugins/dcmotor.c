@@ -1,0 +1,110 @@
+// reglab.dcmotor: the armature circuit of a DC motor (Hagernäs 2009, Lab 1).
+//
+//   L di/dt = V - R i - K w,        torque = K i
+//
+// V is the terminal voltage (the actuator's control, clamped to its ctrlrange:
+// the supply range), i the armature current (the actuator's one act entry,
+// A), w the actuator velocity (rad/s through a joint transmission), R the
+// resistance (ohm), L the inductance (H), K the motor constant (N m/A = V s/rad).
+// actuator_force is K i; the transmission's gear maps it to the joint.
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "reglab_plugins.h"
+
+#define PLUGIN_NAME "reglab.dcmotor"
+
+typedef struct {
+  mjtNum R, L, K;
+  int actuator;
+  int actadr;
+} DcMotor;
+
+static const char* kAttributes[] = {"resistance", "inductance", "motorconst"};
+
+static int dcmotor_nstate(const mjModel* m, int instance) { return 0; }
+
+static int dcmotor_init(const mjModel* m, mjData* d, int instance) {
+  if (!reglab_version_ok(PLUGIN_NAME)) {
+    return -1;
+  }
+  DcMotor motor;
+  if (reglab_config_number(m, instance, PLUGIN_NAME, "resistance", 0, INFINITY, 1, &motor.R) ||
+      reglab_config_number(m, instance, PLUGIN_NAME, "inductance", 0, INFINITY, 1, &motor.L) ||
+      reglab_config_number(m, instance, PLUGIN_NAME, "motorconst", 0, INFINITY, 0, &motor.K)) {
+    return -1;
+  }
+  int ids[1];
+  int count = reglab_instance_actuators(m, instance, ids, 1);
+  if (count != 1) {
+    mju_warning(PLUGIN_NAME ": one instance drives exactly one actuator; found %d", count);
+    return -1;
+  }
+  motor.actuator = ids[0];
+  if (m->actuator_dyntype[motor.actuator] != mjDYN_NONE) {
+    mju_warning(PLUGIN_NAME ": the actuator must have dyntype 'none' (the plugin owns its act entry)");
+    return -1;
+  }
+  if (m->actuator_actnum[motor.actuator] != 1) {
+    mju_warning(PLUGIN_NAME ": actdim must be 1 (the armature current); got %d",
+                m->actuator_actnum[motor.actuator]);
+    return -1;
+  }
+  motor.actadr = m->actuator_actadr[motor.actuator];
+  DcMotor* stored = (DcMotor*)malloc(sizeof(DcMotor));
+  if (!stored) {
+    mju_warning(PLUGIN_NAME ": out of memory");
+    return -1;
+  }
+  *stored = motor;
+  d->plugin_data[instance] = (uintptr_t)stored;
+  return 0;
+}
+
+static void dcmotor_destroy(mjData* d, int instance) {
+  free((DcMotor*)d->plugin_data[instance]);
+  d->plugin_data[instance] = 0;
+}
+
+static void dcmotor_copy(mjData* dest, const mjModel* m, const mjData* src, int instance) {
+  DcMotor* copy = (DcMotor*)malloc(sizeof(DcMotor));
+  if (copy) {
+    memcpy(copy, (const DcMotor*)src->plugin_data[instance], sizeof(DcMotor));
+  }
+  dest->plugin_data[instance] = (uintptr_t)copy;
+}
+
+static void dcmotor_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {}
+
+static void dcmotor_act_dot(const mjModel* m, mjData* d, int instance) {
+  const DcMotor* motor = (const DcMotor*)d->plugin_data[instance];
+  mjtNum V = reglab_read_control(m, d, motor->actuator);
+  mjtNum i = d->act[motor->actadr];
+  mjtNum w = d->actuator_velocity[motor->actuator];
+  d->act_dot[motor->actadr] = (V - motor->R * i - motor->K * w) / motor->L;
+}
+
+static void dcmotor_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
+  const DcMotor* motor = (const DcMotor*)d->plugin_data[instance];
+  d->actuator_force[motor->actuator] = motor->K * d->act[motor->actadr];
+}
+
+void reglab_register_dcmotor(void) {
+  mjpPlugin plugin;
+  mjp_defaultPlugin(&plugin);
+  plugin.name = PLUGIN_NAME;
+  plugin.capabilityflags |= mjPLUGIN_ACTUATOR;
+  plugin.nattribute = sizeof(kAttributes) / sizeof(kAttributes[0]);
+  plugin.attributes = kAttributes;
+  plugin.nstate = dcmotor_nstate;
+  plugin.init = dcmotor_init;
+  plugin.destroy = dcmotor_destroy;
+  plugin.copy = dcmotor_copy;
+  plugin.reset = dcmotor_reset;
+  plugin.compute = dcmotor_compute;
+  plugin.actuator_act_dot = dcmotor_act_dot;
+  mjp_registerPlugin(&plugin);
+}

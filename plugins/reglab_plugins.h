@@ -1,0 +1,42 @@
+// reglab's MuJoCo engine plugins: shared helpers.
+//
+// Both plugins are actuator plugins whose ODE states live in mjData.act, so
+// MuJoCo integrates them like any other state, mjd_transitionFD and
+// mujoco.rollout work unchanged, and mj_copyData copies them.  The engine
+// neither clamps a plugin actuator's control to its ctrlrange nor applies its
+// delay: reglab_read_control() does both.
+
+#ifndef REGLAB_PLUGINS_H_
+#define REGLAB_PLUGINS_H_
+
+#include <mujoco/mujoco.h>
+
+// The MuJoCo version the library was compiled against (mjVERSION_HEADER, e.g.
+// 4000001 for 4.0.1); exported so a loader can refuse a mismatch before
+// registering anything.
+int reglab_plugins_mujoco_version(void);
+
+// Nonzero if the running MuJoCo is the one this library was compiled
+// against; otherwise issues a warning naming both versions.
+int reglab_version_ok(const char* plugin);
+
+// Read the numeric config attribute `key` of `instance` into *out, checking
+// low <= value <= high (low excluded when low_open).  On failure issues a
+// warning naming the plugin, the key and the accepted range, and returns -1.
+int reglab_config_number(const mjModel* m, int instance, const char* plugin,
+                         const char* key, mjtNum low, mjtNum high, int low_open,
+                         mjtNum* out);
+
+// The control of actuator `id` as the actuator sees it now: read through its
+// delay buffer (mj_readCtrl) when it has one, clamped to its ctrlrange when
+// ctrllimited, and 0 if it is not finite.
+mjtNum reglab_read_control(const mjModel* m, const mjData* d, int id);
+
+// The actuators driven by plugin `instance`, in declaration order: writes up
+// to `max` ids to `ids` and returns how many there are.
+int reglab_instance_actuators(const mjModel* m, int instance, int* ids, int max);
+
+void reglab_register_fourtank(void);
+void reglab_register_dcmotor(void);
+
+#endif  // REGLAB_PLUGINS_H_
