@@ -70,6 +70,10 @@ thesis's figures 3.12-3.13 appear to use) and run 600 s.
     with the integrals of r - y, weight ``integral_weight``): the error goes
     to zero with the pumps inside their range.
 
+The physics steps with RK4 at 1 s (``timestep``): 1e-7 m accurate away from
+empty tanks, 2e-3 m at worst during a start from empty, where the outflow's
+square root has an infinite slope (``--set timestep=0.1``: 7e-5 m).
+
 Spec: ``static_error`` (largest |r - x| of x1, x2 over the last 60 s, in % of
 r) <= 0.2 %; ``settling_time`` (both levels inside 2 % of r) <= 300 s;
 ``pump_margin`` (smallest distance of the final pump voltages from their
@@ -192,7 +196,7 @@ class TanksLab(Lab):
         Parameter("far_reference", 4.0, "m", "the lower levels' reference in scenarios far and integral", 0.0, 1e9),
         Parameter("noise_width", 0.01, "m", "level measurement noise uniform in [-w/2, w/2]", 0.0, 1e9),
         Parameter("control_period", 1.0, "s", "controller sample time", 1e-3, 100.0),
-        Parameter("timestep", 0.1, "s", "physics time step", 1e-4, 10.0),
+        Parameter("timestep", 1.0, "s", "physics time step", 1e-4, 10.0),
         Parameter("q_level", 1000.0, "1/m^2", "LQ weight on x1, x2 (Q1 = q_level I)", 0.0, 1e12),
         Parameter("q_pump", 1.0, "1/V^2", "LQ weight on the pump voltages (Q2 = q_pump I)", 1e-12, 1e12),
         Parameter("integral_weight", 0.1, "1/(m^2 s^2)", "LQ weight on the integrated level errors", 0.0, 1e12),

@@ -56,7 +56,7 @@ def test_closed_loop_matches_an_independent_sampled_data_model():
 
 def test_integral_action_rejects_the_load():
     result = labs.run("dc_motor")
-    t, w = result.trajectory.time, result.trajectory["state.omega"]
+    w = result.trajectory["state.omega"]
     assert result.metrics["load_dip"] > 0.1  # the load is felt
     assert abs(w[-1] - 1.0) < 0.01  # and rejected
 

@@ -53,12 +53,22 @@ def tank_data(lab, levels, pumps):
     return d
 
 
-@pytest.mark.parametrize("params", ["thesis", "johansson-minimum-phase", "johansson-non-minimum-phase"])
-def test_fourtank_matches_the_ode_solved_by_scipy(params):
-    lab = TanksLab(params)
+@pytest.mark.parametrize(
+    ("params", "dt", "tolerance"),
+    [
+        # RK4's local error ~ (dt / T)^5 per step on time constants T of 20-90 s: ~1e-9 of a level at 0.1 s,
+        # and about 10^4 / 10 times that at the lab's 1 s (fewer steps).
+        ("thesis", 0.1, 1e-9),
+        ("johansson-minimum-phase", 0.1, 1e-9),
+        ("johansson-non-minimum-phase", 0.1, 1e-9),
+        ("thesis", 1.0, 2e-7),
+    ],
+)
+def test_fourtank_matches_the_ode_solved_by_scipy(params, dt, tolerance):
+    lab = TanksLab(params, {"timestep": dt})
     x_start, u = 0.5 * lab.x0, 1.2 * lab.u0
     d = tank_data(lab, x_start, u)
-    steps = 2000  # 200 s at dt = 0.1 s
+    steps = round(200 / dt)
     levels = np.empty((steps, 4))
     for k in range(steps):
         mujoco.mj_step(lab.model, d)
@@ -67,8 +77,7 @@ def test_fourtank_matches_the_ode_solved_by_scipy(params):
     ref = scipy.integrate.solve_ivp(
         tank_rhs(lab.params, u), (0, t[-1]), x_start, t_eval=t, rtol=1e-12, atol=1e-14 * lab.x0.max(), method="DOP853"
     )
-    # RK4 at 0.1 s on time constants of 20-90 s: local error ~ (dt / T)^5 per step.
-    assert np.abs(levels - ref.y.T).max() < 1e-9 * lab.x0.max()
+    assert np.abs(levels - ref.y.T).max() < tolerance * lab.x0.max()
 
 
 def test_fourtank_transition_fd_is_the_thesis_linearization():
@@ -115,8 +124,9 @@ def test_control_is_clamped_to_ctrlrange():
 @pytest.mark.parametrize("integrator", ["EULER", "RK4"])
 def test_delay_is_honoured(integrator):
     # delay = 2 s on both pumps (20 steps of 0.1 s), the buffer pre-filled with u0, then a pump step at t = 0.
-    lab = TanksLab("thesis")
+    lab = TanksLab("thesis", {"timestep": 0.1})
     spec = mujoco.MjSpec.from_file(str(labs.assets.mjcf_path("tanks.xml")))
+    spec.option.timestep = 0.1
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator}")
     for name in ("pump1", "pump2"):
         spec.actuator(name).delay = 2.0
@@ -331,8 +341,9 @@ def test_a_library_built_for_another_mujoco_is_refused(tmp_path):
     """)
     env = {**os.environ, "REGLAB_PLUGIN_LIBRARY": str(fake)}
     # In tmp_path: MuJoCo writes its warnings to MUJOCO_LOG.TXT in the working directory.
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=120,
-                         cwd=tmp_path)
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=120, cwd=tmp_path
+    )
     assert (
         f"PYTHON: reglab's plugins were built against MuJoCo 4.0.99 but MuJoCo {mujoco.__version__} is loaded"
     ) in out.stdout

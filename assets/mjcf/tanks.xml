@@ -15,8 +15,11 @@
 -->
 <mujoco model="tanks">
   <compiler angle="radian" autolimits="true"/>
-  <!-- RK4 on a smooth ODE: at 0.1 s its error is ~1e-12 of a level away from empty tanks. -->
-  <option timestep="0.1" integrator="RK4" gravity="0 0 0"/>
+  <!-- RK4 at 1 s (the control period): time constants are 18-25 s, so away from empty tanks its error
+       is ~1e-7 m over 1000 s; an empty tank's outflow sqrt(2 g x) has an infinite slope, which costs
+       RK4 accuracy for the first tens of seconds of a start from empty (2e-3 m at worst; 7e-5 m at
+       timestep 0.1). -->
+  <option timestep="1" integrator="RK4" gravity="0 0 0"/>
 
   <extension>
     <plugin plugin="reglab.fourtank">
