@@ -127,6 +127,20 @@ def test_bounds_are_drawn_at_the_spec_values(recorded):
     assert np.allclose(np.concatenate(values), bound)
 
 
+def test_tank_recording_draws_the_water_and_the_observer_response(tmp_path):
+    path = tmp_path / "tanks.rrd"
+    result = labs.run("tanks", out=path)
+    counts = rows_per_entity(path)
+    for i in range(1, 5):
+        assert counts[f"/world/water{i}"] == len(result.trajectory)
+    assert counts["/signals/derived/pump1_flow"] == len(result.trajectory)
+    assert counts["/observer_frequency_response/y1_to_x1"] == 200
+    # The water's height is the level, drawn at one tank height per tank_height.
+    _, half = column_values(path, "/world/water1", "Boxes3D:half_sizes")
+    scale = 1.0 / result.params["tank_height"]
+    assert np.allclose([h[0][2] * 2 for h in half], result.trajectory["state.x1"] * scale, rtol=1e-6, atol=1e-7)
+
+
 def test_diverged_run_keeps_what_was_recorded(tmp_path):
     class Unstable:
         def step(self, t, y, r):
