@@ -41,3 +41,16 @@ def test_observation_noise_is_seeded():
     first = [make_environment("pendulum", seed=s).reset().observation["theta"][0] for s in (1, 1, 2)]
     assert first[0] == first[1] != first[2]
     assert abs(first[0] - 0.1) <= 0.0025  # initial tilt, noise within half the width
+
+
+def test_plugin_lab_observes_its_act_states():
+    # The tanks measure x1, x2, which are the plugin's act entries (no sensor): the observation is them plus noise.
+    env = make_environment("tanks", seed=3)
+    timestep = env.reset()
+    for _ in range(20):
+        timestep = env.step(np.array([3.0, 3.0]))
+    levels = env.physics.levels()
+    width = labs.load_lab("tanks").params["noise_width"]
+    for j, name in enumerate(("x1", "x2")):
+        assert abs(timestep.observation[name][0] - levels[j]) <= width / 2
+    assert levels[0] > 0.1  # the pumps filled the tanks
