@@ -6,5 +6,14 @@
 from controllers.base import Controller, ControllerBase, as_jsonable
 from controllers.pid import PID
 from controllers.state_feedback import ObserverStateFeedback
+from controllers.task_space import JacobianTaskSpacePID, ThesisTaskSpacePID
 
-__all__ = ["PID", "Controller", "ControllerBase", "ObserverStateFeedback", "as_jsonable"]
+__all__ = [
+    "PID",
+    "Controller",
+    "ControllerBase",
+    "JacobianTaskSpacePID",
+    "ObserverStateFeedback",
+    "ThesisTaskSpacePID",
+    "as_jsonable",
+]

@@ -16,6 +16,7 @@ LABS: dict[str, str] = {
     "dc_motor": "labs.dc_motor:DCMotorLab",  # Lab 1
     "pendulum": "labs.pendulum:PendulumLab",  # Lab 3
     "tanks": "labs.tanks:TanksLab",  # Lab 4
+    "fivebar": "labs.fivebar:FiveBarLab",  # Lab 5
 }
 
 

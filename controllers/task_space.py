@@ -1,0 +1,344 @@
+"""Task-space PID control of a planar two-input arm: two PIDs in x and y, mapped to torques by a 2x2 matrix.
+
+The thesis's robot arm (Hagernäs 2009, section 3.6.1) is controlled by two PID
+controllers, one per tip coordinate, whose outputs are turned into the two
+driven-link torques by the inverse of a matrix ``H`` that says how the tip
+moves per driven-angle motion::
+
+    v = [PID_x(x_ref, x3), PID_y(y_ref, y3)]         each PID_i = K2 (e_i + I_i + D_i)
+    [u1, u2] = H^-1 v                                  torques in N m
+
+Both controllers here take the measured points of the five-bar linkage as
+their measurement, ``y = [x1, y1, x2, y2, x3, y3]`` (the elbows of driven
+links 1 and 2, then the tip; m) and the tip reference ``r = [x_ref, y_ref]``
+(m), and differ only in the matrix they invert:
+
+* :class:`ThesisTaskSpacePID` inverts the thesis's
+  ``H = [[y2 - y3, y1 - y3], [x3 - x2, x3 - x1]]`` (:func:`thesis_matrix`);
+* :class:`JacobianTaskSpacePID` inverts the exact Jacobian ``J = d(x3, y3) /
+  d(v1, v2)`` of the closed chain (:func:`closed_chain_jacobian`).
+
+How they relate (derived in :func:`closed_chain_jacobian`, checked in
+``tests/test_fivebar.py``): for driven links hinged at a common base, ``J =
+K1 H`` exactly, with the scalar ``K1 = rho^2 / (rho^2 + L2^2 - L1^2)`` where
+rho is the tip's distance from the base.  The thesis's H is thus "the tip
+motion per angle, up to a gain K1" as it says, but its K1 is constant only
+when ``L1 = L2`` (then ``K1 = 1`` and the two controllers are the same); in
+general ``H^-1 = K1 J^-1``, so the thesis controller is the Jacobian
+controller with the configuration-dependent gain ``K1 K2``.
+
+Through ``J^-1`` the controller has a plain meaning: ``J^-1 e`` is the
+driven-angle change that removes the tip error e to first order, so the
+Jacobian controller is a joint-space PID of gain K2 (N m per rad) on that
+resolved angle error.  K2's unit is N m under both mappings (H's entries are
+lengths: m per rad).
+
+Near a singular matrix both degrade gracefully:
+
+* **damped least squares**: the inverse is ``M^T (M M^T + lambda^2 I)^-1``
+  with ``lambda^2 = lambda_max^2 (1 - (s_min / eps)^2)`` when the smallest
+  singular value ``s_min`` falls below ``eps = dls_threshold * s_max``, and
+  ``lambda_max = max_damping_ratio * eps`` (zero damping above the threshold,
+  so the law is unchanged away from singularities and continuous at it); the
+  largest gain of the damped inverse is then at most ``1 / (2 lambda)``
+  instead of ``1 / s_min`` (damped least squares after Nakamura & Hanafusa
+  1986 and Wampler 1986, with the damping switched on below a threshold as
+  surveyed by Buss, *Introduction to inverse kinematics with Jacobian
+  transpose, pseudoinverse and damped least squares methods*, 2004);
+* **bounded torques**: a torque vector past the actuators' limits is scaled
+  down as a whole (its direction kept, so the tip still moves towards the
+  target), and the PIDs' integrators are told (back-calculation with the
+  scaled task-space output), so they do not wind up.
+
+Both report what they did: the signals ``rcond`` (``s_min / s_max``),
+``damping`` (``lambda / s_max``; 1 when the matrix has no inverse at all) and
+``saturation`` (the factor the torques were divided by, 1 when none), and the
+counters ``damped_samples`` and ``saturated_samples`` with the first time each
+happened (:attr:`TaskSpacePID.report`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from analysis.errors import ReglabError
+from controllers.base import ControllerBase
+from controllers.pid import PID
+
+__all__ = [
+    "JacobianTaskSpacePID",
+    "TaskSpacePID",
+    "ThesisTaskSpacePID",
+    "closed_chain_jacobian",
+    "damped_inverse",
+    "thesis_matrix",
+]
+
+
+def _points(y: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    return float(y[0]), float(y[1]), float(y[2]), float(y[3]), float(y[4]), float(y[5])
+
+
+def thesis_matrix(y: np.ndarray) -> np.ndarray:
+    """The thesis's H (m) from the measured points ``y = [x1, y1, x2, y2, x3, y3]`` (m).
+
+    Column 1 is the direction the tip moves when v1 turns and v2 is held (the
+    tip then circles elbow 2: perpendicular to ``(x3 - x2, y3 - y2)``),
+    column 2 likewise for v2::
+
+        H = [[y2 - y3, y1 - y3],
+             [x3 - x2, x3 - x1]]
+
+    ``det H = (p3 - p2) x (p3 - p1)`` (the z component of the cross product).
+    """
+    x1, y1, x2, y2, x3, y3 = _points(y)
+    return np.array([[y2 - y3, y1 - y3], [x3 - x2, x3 - x1]])
+
+
+def closed_chain_jacobian(y: np.ndarray) -> np.ndarray:
+    """The exact tip Jacobian ``d(x3, y3) / d(v1, v2)`` (m/rad) of the closed chain, from the measured points.
+
+    With the driven links hinged at the origin, elbow i moves as
+    ``dp_i = R p_i dv_i`` (R: rotation by +90 degrees), and the outer links
+    keep their lengths: ``a . (dp3 - dp1) = 0`` and ``b . (dp3 - dp2) = 0``
+    with ``a = p3 - p1``, ``b = p3 - p2``.  So::
+
+        [a^T; b^T] dp3 = diag(a . R p1, b . R p2) [dv1, dv2]^T
+        J = [a^T; b^T]^-1 diag(a . R p1, b . R p2)
+
+    Solving the 2x2 system column by column gives ``J = K1 H`` with the same
+    scalar in both columns, ``K1 = -(p1 x a) / (a x b) = (p2 x b) / (a x b)``,
+    which for a common base equals ``rho^2 / (rho^2 + L2^2 - L1^2)``
+    (``rho = |p3|``).  ``J`` is singular where H is (``a`` parallel to ``b``:
+    the loop's two sides in line; there the formula above is 0 / 0 and the
+    closed form of K1 is used) and also where ``K1 = 0`` (the tip at the base
+    when ``L1 = L2`` folds the outer links back: the tip cannot move).
+    """
+    x1, y1, x2, y2, x3, y3 = _points(y)
+    ax, ay, bx, by = x3 - x1, y3 - y1, x3 - x2, y3 - y2
+    c1 = -ax * y1 + ay * x1  # a . R p1 = p1 x a
+    c2 = -bx * y2 + by * x2  # b . R p2 = p2 x b
+    det = ax * by - ay * bx  # a x b
+    if abs(det) <= 1e-12 * (ax * ax + ay * ay + bx * bx + by * by):
+        # a parallel to b (the driven links in line, or on top of each other):
+        # c1, c2 and det all vanish.  Their ratio K1 has the closed form
+        # rho^2 / (rho^2 + L2^2 - L1^2), with the lengths from the points.
+        rho2 = x3 * x3 + y3 * y3
+        denominator = rho2 + ax * ax + ay * ay - x1 * x1 - y1 * y1
+        if denominator == 0.0:
+            return np.zeros((2, 2))  # no velocity map at all; the damped inverse copes
+        return (rho2 / denominator) * thesis_matrix(y)
+    # [a^T; b^T]^-1 = [[by, -ay], [-bx, ax]] / det
+    return np.array([[by * c1, -ay * c2], [-bx * c1, ax * c2]]) / det
+
+
+def damped_inverse(matrix: np.ndarray, threshold: float, max_damping_ratio: float = 1.0):
+    """``(inverse, lambda, s_min, s_max)``: the damped least-squares inverse of a 2x2 matrix.
+
+    ``lambda = 0`` (the exact inverse) while ``s_min >= eps = threshold * s_max``;
+    below, ``lambda^2 = (max_damping_ratio * eps)^2 (1 - (s_min / eps)^2)``.
+    A zero (or non-finite) matrix gives a zero inverse and ``lambda = inf``.
+    """
+    if not np.all(np.isfinite(matrix)):
+        return np.zeros((2, 2)), math.inf, 0.0, math.inf
+    u, s, vt = np.linalg.svd(matrix)
+    s_max, s_min = float(s[0]), float(s[1])
+    if s_max == 0.0:
+        return np.zeros((2, 2)), math.inf, 0.0, 0.0
+    eps = threshold * s_max
+    lam2 = 0.0
+    if s_min < eps:
+        lam2 = (max_damping_ratio * eps) ** 2 * (1.0 - (s_min / eps) ** 2)
+    gains = s / (s * s + lam2)
+    return (vt.T * gains) @ u.T, math.sqrt(lam2), s_min, s_max
+
+
+class TaskSpacePID(ControllerBase):
+    """Two PIDs (x and y of the tip) mapped to two torques through the inverse of :meth:`task_matrix`.
+
+    Parameters
+    ----------
+    sample_time : float
+        Controller period in s.
+    K2 : float
+        Proportional gain in N m per rad of the resolved joint error ``M^-1 e``
+        (M the matrix inverted, in m/rad: with ``M = J`` that is the
+        driven-angle change that removes the tip error e to first order; with
+        ``M = H`` it is K1 times that).
+    Ti, Td : float
+        Integral and derivative times in s (the thesis's ``dI/dt = e / Ti``,
+        ``D = Td de/dt``); ``Ti = inf`` turns the integral off.
+    Tf : float
+        Time constant of the derivative's low-pass filter in s.
+    torque_limits : (array, array)
+        Lower and upper torque bounds in N m (the actuators' ranges).
+    dls_threshold : float
+        Damped least squares starts when ``s_min / s_max`` of the matrix falls
+        below this (a reciprocal condition number).
+    max_damping_ratio : float
+        Largest damping as a fraction of ``eps = dls_threshold * s_max``.
+
+    Notes
+    -----
+    The derivative acts on the measured tip only (PID setpoint weight
+    ``c = 0``), not on the error as in the thesis's ``D = Td de/dt``: the
+    two are the same for a constant target, and a step of the target then
+    gives no derivative impulse.
+    """
+
+    signal_names = ("ex", "ey", "det_H", "rcond", "damping", "saturation")
+    signal_units: ClassVar[dict[str, str]] = {
+        "ex": "m",
+        "ey": "m",
+        "det_H": "m^2",
+        "rcond": "",
+        "damping": "",
+        "saturation": "",
+    }
+    #: Name of the matrix this controller inverts (for reports).
+    matrix_name = "M"
+
+    def __init__(
+        self,
+        sample_time: float,
+        K2: float,
+        Ti: float,
+        Td: float,
+        *,
+        Tf: float = 0.0,
+        torque_limits: tuple[np.ndarray, np.ndarray] = (np.full(2, -np.inf), np.full(2, np.inf)),
+        dls_threshold: float = 0.05,
+        max_damping_ratio: float = 1.0,
+    ):
+        for name, value in (("K2", K2), ("Td", Td), ("Tf", Tf)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ReglabError(f"task-space PID {name} = {value!r} is not accepted; use a number >= 0")
+        if not (isinstance(Ti, int | float) and Ti > 0):
+            raise ReglabError(f"task-space PID Ti = {Ti!r} is not accepted; use a number > 0 s (inf: no integral)")
+        if not (0.0 < dls_threshold < 1.0):
+            raise ReglabError(f"dls_threshold = {dls_threshold!r} is not accepted; use a number in (0, 1)")
+        if not (0.0 < max_damping_ratio <= 10.0):
+            raise ReglabError(f"max_damping_ratio = {max_damping_ratio!r} is not accepted; use a number in (0, 10]")
+        low, high = (np.asarray(v, dtype=float).reshape(2) for v in torque_limits)
+        if not np.all(low < 0) or not np.all(high > 0):
+            raise ReglabError("torque_limits must bracket zero: (low < 0, high > 0) for both torques")
+        self.sample_time = float(sample_time)
+        self.K2, self.Ti, self.Td, self.Tf = float(K2), float(Ti), float(Td), float(Tf)
+        self.torque_low, self.torque_high = low, high
+        self.dls_threshold, self.max_damping_ratio = float(dls_threshold), float(max_damping_ratio)
+        ki = 0.0 if math.isinf(self.Ti) else self.K2 / self.Ti
+        self.pids = tuple(
+            PID(self.K2, ki, self.K2 * self.Td, sample_time=self.sample_time, tf=self.Tf, b=1.0, c=0.0)
+            for _ in range(2)
+        )
+        self.reset()
+
+    # ------------------------------------------------------------ the matrix
+    def task_matrix(self, y: np.ndarray) -> np.ndarray:
+        """The 2x2 matrix of tip motion per driven-angle motion whose inverse maps task effort to torques."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------ protocol
+    def reset(self) -> None:
+        for pid in self.pids:
+            pid.reset()
+        self._signals = (0.0,) * len(self.signal_names)
+        self.damped_samples = 0
+        self.saturated_samples = 0
+        self.samples = 0
+        self.first_damped_time = math.nan
+        self.first_saturated_time = math.nan
+        self.largest_damping = 0.0
+        self.largest_saturation = 1.0
+
+    def step(self, t: float, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        x3, y3 = float(y[4]), float(y[5])
+        xr, yr = float(r[0]), float(r[1])
+        v = np.array([self.pids[0].update(xr, x3), self.pids[1].update(yr, y3)])
+        inverse, lam, s_min, s_max = damped_inverse(self.task_matrix(y), self.dls_threshold, self.max_damping_ratio)
+        torque = inverse @ v
+        # The largest factor by which a torque exceeds its limit on its own side.
+        over = max(
+            (torque[i] / self.torque_high[i]) if torque[i] > 0 else (torque[i] / self.torque_low[i]) for i in range(2)
+        )
+        scale = max(1.0, over)
+        if scale > 1.0:
+            torque = torque / scale
+            # Back-calculation: the integrators see the task-space effort that was applied.
+            applied = v / scale
+            for pid, vi, ai in zip(self.pids, v, applied, strict=True):
+                pid.integral += pid.sample_time * pid.kt * (ai - vi)
+            self.saturated_samples += 1
+            if math.isnan(self.first_saturated_time):
+                self.first_saturated_time = t
+            self.largest_saturation = max(self.largest_saturation, scale)
+        # A zero or non-finite matrix (no inverse at all) reports as fully damped.
+        damping = lam / s_max if 0 < s_max < math.inf else 1.0
+        if lam > 0.0:
+            self.damped_samples += 1
+            if math.isnan(self.first_damped_time):
+                self.first_damped_time = t
+            self.largest_damping = max(self.largest_damping, damping)
+        self.samples += 1
+        x1, y1, x2, y2 = float(y[0]), float(y[1]), float(y[2]), float(y[3])
+        det_h = (x3 - x2) * (y3 - y1) - (y3 - y2) * (x3 - x1)  # (p3 - p2) x (p3 - p1)
+        ratio = s_min / s_max if 0 < s_max < math.inf else 0.0
+        self._signals = (xr - x3, yr - y3, det_h, ratio, damping, scale)
+        return torque
+
+    def signals(self) -> tuple[float, ...]:
+        """Tip errors (m), det H (m^2), ``s_min / s_max``, damping ``lambda / s_max``, torque scale-down factor."""
+        return self._signals
+
+    @property
+    def report(self) -> dict[str, Any]:
+        """What the singularity handling and the torque bound did during the run."""
+        return {
+            "samples": self.samples,
+            "damped_samples": self.damped_samples,
+            "first_damped_time": self.first_damped_time,
+            "largest_damping_ratio": self.largest_damping,
+            "saturated_samples": self.saturated_samples,
+            "first_saturated_time": self.first_saturated_time,
+            "largest_saturation": self.largest_saturation,
+        }
+
+    @property
+    def design(self) -> dict[str, Any]:
+        return {
+            "matrix": self.matrix_name,
+            "K2": self.K2,
+            "Ti": self.Ti,
+            "Td": self.Td,
+            "Tf": self.Tf,
+            "kp": self.pids[0].kp,
+            "ki": self.pids[0].ki,
+            "kd": self.pids[0].kd,
+            "kt": self.pids[0].kt,
+            "torque_low": self.torque_low,
+            "torque_high": self.torque_high,
+            "dls_threshold": self.dls_threshold,
+            "max_damping_ratio": self.max_damping_ratio,
+            "sample_time": self.sample_time,
+        }
+
+
+class ThesisTaskSpacePID(TaskSpacePID):
+    """The thesis's controller (3.6.1): ``[u1, u2] = H^-1 [K2 (e_x + I_x + D_x), K2 (e_y + I_y + D_y)]``."""
+
+    matrix_name = "H"
+
+    def task_matrix(self, y: np.ndarray) -> np.ndarray:
+        return thesis_matrix(y)
+
+
+class JacobianTaskSpacePID(TaskSpacePID):
+    """The same two PIDs mapped through the exact closed-chain Jacobian: ``u = J^-1 v``."""
+
+    matrix_name = "J"
+
+    def task_matrix(self, y: np.ndarray) -> np.ndarray:
+        return closed_chain_jacobian(y)

@@ -1,0 +1,888 @@
+"""Lab 5: the robot arm, a planar closed kinematic loop, under task-space PID control (thesis 3.6).
+
+The plant (``assets/mjcf/fivebar.xml``) is four slender bars in one loop, moving
+in the x-y plane with gravity off.  Two driven links of length L1 are hinged at
+the base (the origin) at angles v1, v2 from +x and carry the torques M1, M2;
+two outer links of length L2, one on each driven link's end (the elbows p1,
+p2), meet at the tip p3 = (x3, y3), where MuJoCo's ``<connect>`` equality
+holds their ends together (the loop's fifth, unactuated pin).  The states are
+MuJoCo's: the four hinge angles ``v1, e1, v2, e2`` (e_k: outer link k relative
+to driven link k) and their rates; the loop leaves two degrees of freedom.
+Measured, as in the thesis, are the three points (x1, y1), (x2, y2), (x3, y3),
+noise-free unless ``noise_width`` is set.
+
+Kinematics (3.16) and the branches
+----------------------------------
+``p_k = L1 (cos v_k, sin v_k)`` and ``|p3 - p1| = |p3 - p2| = L2``: the tip is
+on the perpendicular bisector of p1 p2, at ``m +- h n`` (m the elbows'
+midpoint, n the unit normal to the left of p1 -> p2, ``h = sqrt(L2^2 -
+|p2 - p1|^2 / 4)``).  The two solutions are mirror images in the line through
+the elbows, the thesis's "two different points": ``branch = "left"`` is the
+one with ``(p2 - p1) x (p3 - p1) > 0`` (then det H < 0), ``"right"`` the other.
+The inverse kinematics puts the elbows at the two crossings of the circles of
+radius L1 about the base and L2 about the tip; the branch says which driven
+link takes which.  With ``L2 >= L1``, which this lab requires, "left" is the
+branch on which driven link 1 lies counterclockwise of the line from the base
+to the tip, everywhere in the annulus ``|L2 - L1| < |p3| < L1 + L2``.  (With
+``L2 < L1`` a singular circle ``|p3|^2 = L1^2 - L2^2`` splits the workspace,
+and inside it the thesis's controller below pushes the wrong way.)  The
+initial state is assembled from these formulas on the chosen branch
+(:meth:`FiveBarLab.initial_physics_state`), rates included, so the loop is
+closed at t = 0 to rounding: STACK-NOTES saw an inconsistent start snap shut
+through a transient of metres, and the thesis reports that OpenModelica needed
+the start to five decimals.
+
+Both rims of the annulus are singular (det H = 0), and there the loop can
+pass from one branch to the other: at the outer rim (and the inner one when
+L2 > L1) the driven links coincide, p1 = p2; with L1 = L2 the inner rim is the
+base, where the driven links point opposite ways and the two solutions of
+(3.16) meet.  The lab keeps
+the tip 5 % of L1 + L2 inside each rim (:func:`workspace_annulus`: 0.1 to
+1.9 m for the thesis's arm, 0.0675 to 0.3325 m for the desk arm) and refuses,
+with one line before any run, a start, a target or a square corner outside it,
+and a straight move between targets that cuts through the inner rim.
+
+The controllers and the thesis's H
+----------------------------------
+The thesis's controller (3.6.1) is two PIDs, in x and in y, whose outputs are
+mapped to torques through the inverse of ``H = [[y2 - y3, y1 - y3], [x3 - x2,
+x3 - x1]]``, "the tip motion per driven-angle motion up to a gain K1"
+(:class:`controllers.task_space.ThesisTaskSpacePID`, the default); the variant
+(``controller = "jacobian"``) maps through the exact Jacobian of the closed
+chain, ``J = d(x3, y3) / d(v1, v2)``
+(:class:`controllers.task_space.JacobianTaskSpacePID`).  Solving the
+differentiated loop equations gives ``J = K1 H`` exactly, with the scalar
+
+    K1 = rho^2 / (rho^2 + L2^2 - L1^2),     rho = |p3|         (:func:`tip_gain`)
+
+so H's columns have the right directions and the right ratio, as the thesis
+argues.  But K1 is constant only when L1 = L2 (K1 = 1: J = H, the two
+controllers are one and the same; the thesis's parameters); for the desk
+arm (L2 = 4/3 L1) K1 runs from 0.125 at the inner rim to 0.875 at the outer
+(0.21 to 0.86 inside the lab's workspace, 0.66 to 0.81 at the scenarios'
+points), so the thesis's controller is the Jacobian controller with a gain
+that drops as the tip comes in.  The thesis's
+argument that the loop's angle increase "is equally large wherever the loop
+is" holds for the rhombus only.  ``tests/test_fivebar.py`` checks J against
+finite differences of the kinematics and against MuJoCo's site Jacobians
+projected on the constraint, and ``J = K1 H``.
+
+Both controllers degrade gracefully near a singular matrix (damped least
+squares, torques scaled into the actuators' range with anti-windup) and
+report it in the signals ``rcond``, ``damping`` and ``saturation`` and in the
+metrics ``damped_fraction``, ``saturated_fraction`` and ``min_rcond``
+(see :mod:`controllers.task_space`); inside the scenarios' workspace neither
+ever engages.
+
+Gains (reglab's design; the thesis's are in a lost appendix)
+-------------------------------------------------------------
+Through J^-1 the loop near a target is, for each mode of the reduced inertia
+M (:func:`reduced_inertia`, eigenvalue m), ``m s^3 + K2 Td s^2 + K2 s + K2 / Ti``.
+:meth:`FiveBarLab.triple_pole_gains` puts all three poles at ``-omega`` for
+the heavier mode at the start: ``K2 = 3 m omega^2``, ``Td = 1 / omega``,
+``Ti = 3 / omega``; ``Tf = Td / 10``.  ``thesis``: m = 128.46 kg m^2, omega =
+2.5 rad/s, K2 = 2400 N m (2408.7 rounded), Ti = 1.2 s, Td = 0.4 s.  ``desk``:
+m = 0.01042 kg m^2, omega = 8 rad/s, K2 = 2.0 N m, Ti = 0.375 s, Td = 0.125 s.
+The integral is not needed for these tasks (no gravity, no friction) but is
+the thesis's; with P on the whole error its zero at -1/Ti makes the tip
+overshoot by about 20 % of the move before it swings in, the thesis's
+"insvängning" (``--set Ti=inf``, a PD, settles the desk reach in 0.55 s
+instead of 1.23 s: a student's first experiment).
+
+Parameter sets
+--------------
+``thesis``
+    The thesis's defaults: L1 = L2 = 1 m, bars 0.1 m x 0.1 m of steel
+    (7700 kg/m^3, 77 kg each: Modelica's BoxBody), actuators +-4000 N m
+    (reglab's choice: twice the spec's torque bound, which the designed loop
+    uses to 78 %).
+``desk``
+    A desk-sized arm: L1 = 0.15 m, L2 = 0.20 m, bars 2 cm square of
+    aluminium (2700 kg/m^3, 0.16 and 0.22 kg), actuators +-4 N m (about a
+    small servo's stall torque).
+
+Scenarios and the spec (reglab's choice: the thesis's figs 3.19-3.20 survive only as captions)
+---------------------------------------------------------------------------------------------
+``reach``
+    At rest with the tip at (start_x, start_y), the target (target_x,
+    target_y) set at t = 0, run ``dwell`` s: thesis (0, 1.414) -> (0.5, 1.0) m
+    in 8 s; desk (0, 0.276) -> (0.08, 0.20) m in 3 s.
+``waypoints``
+    A square of side ``square_side`` about (square_x, square_y) traced corner
+    by corner counterclockwise from the lower left, each corner held
+    ``dwell`` s: thesis 0.4 m about (0, 1.2) m, desk 8 cm about (0, 0.22) m.
+
+Students move targets with ``--set target_x=0.3 --set target_y=1.2`` (or
+start_*, square_*); a point outside the workspace is refused before the run.
+The check is on straight moves: the PID's overshoot can carry the tip past a
+target placed close to a rim, and the run's ``min_rcond``,
+``damped_fraction`` and ``branch_changes`` then say what happened.
+The spec:
+
+* ``time_to_target <= time_bound``: the latest time, after each target is set,
+  at which the true tip enters 1 mm of it for good.  Three poles at -omega
+  with the PID's zero settle to 0.2 % of a move in about 11 / omega: 4.4 s for
+  the thesis's arm, 1.4 s for the desk arm; bounds 6 s and 2 s (measured
+  4.59 s and 1.23 s);
+* ``peak_loop_violation <= 1e-4 m``: the largest distance
+  between the two outer links' ends; measured about 1e-9 m (thesis) and
+  1e-8 m (desk) on every physics step, thanks to the MJCF's stiff solref and
+  near-hard solimp;
+* ``peak_torque <= torque_limit / 2`` (2000 N m, 2 N m): half the actuators'
+  range, so the loop never leans on saturation.  The largest torque is the
+  proportional kick on the whole first error, ``K2 |J^-1 e0|``: measured
+  1552 N m and 1.46 N m;
+* ``branch_changes <= 0``: the loop stays on the branch it was assembled on.
+
+Other thesis details and what reglab does
+-----------------------------------------
+* The thesis's caption of fig 3.18 puts H^-1 before the PID ("e~ = H^-1 e
+  goes on to the PID"), its equation after it (``u = H^-1 [K2 (e_x + I_x +
+  D_x), ...]``), and the text speaks of one PID in x and one in y: reglab
+  follows the equation.  The two agree while H changes slowly.
+* ``D = Td de/dt`` acts on the error; reglab's derivative acts on the
+  measured tip (the PID's ``c = 0``), the same for a constant target and
+  without an impulse when the waypoints' target steps.
+* With L1 = L2 the thesis's second solution of (3.16) is the tip folded back
+  onto the base (p3 = 0 for every v1, v2): there J = 0 while H is regular,
+  so H^-1 would drive the elbows around a tip that cannot move.  The
+  workspace check keeps the start away from it.
+* Modelica's revolute axes are (0, 1, 0) (the thesis's plane is x-z, y up);
+  reglab's arm lies in the x-y plane with z up.  With gravity off this changes
+  nothing but the names.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+
+from analysis import OperatingPoint
+from analysis.errors import ReglabError
+from controllers.task_space import JacobianTaskSpacePID, TaskSpacePID, ThesisTaskSpacePID, closed_chain_jacobian
+from labs.core import Guide, Lab, Output, Parameter, Reference, Requirement, Scenario, Signal, Spec
+from labs.physics import Physics
+from labs.trajectory import Trajectory
+
+__all__ = [
+    "FiveBarLab",
+    "FiveBarPhysics",
+    "angles_from_tip",
+    "assemble",
+    "elbow_rates",
+    "loop_points",
+    "reduced_inertia",
+    "tip_from_angles",
+    "tip_gain",
+    "workspace_annulus",
+]
+
+#: Branch name -> sign: "left" puts driven link 1 counterclockwise of the line from the base to the tip.
+BRANCHES = {"left": 1.0, "right": -1.0}
+#: The spec's band around each target, m.
+TARGET_BAND = 1e-3
+#: The spec's bound on the loop's violation (distance between the two tip sites), m.
+VIOLATION_BOUND = 1e-4
+
+
+def _rot90(p: np.ndarray) -> np.ndarray:
+    """Rotate 2-vectors (last axis) by +90 degrees."""
+    return np.stack([-p[..., 1], p[..., 0]], axis=-1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """z component of a x b for 2-vectors on the last axis."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _wrap(angle: float) -> float:
+    """Angle in [-pi, pi]."""
+    return float(math.remainder(angle, 2 * math.pi))
+
+
+# ----------------------------------------------------------------------------- kinematics
+def tip_from_angles(v1: float, v2: float, L1: float, L2: float, branch: str = "left") -> np.ndarray:
+    """The tip (x3, y3) in m for driven angles ``v1, v2`` (rad) on ``branch``: the forward kinematics (3.16).
+
+    The two solutions of (3.16e, f) are the mirror images of each other in the
+    line through the elbows p1, p2; ``branch = "left"`` is the one to the left
+    of the directed line p1 -> p2, i.e. ``(p2 - p1) x (p3 - p1) > 0`` (and then
+    ``det H < 0``).  With ``L2 >= L1`` that is the branch on which driven link 1
+    lies counterclockwise of the line from the base to the tip.
+    """
+    sign = _branch_sign(branch)
+    p1 = L1 * np.array([math.cos(v1), math.sin(v1)])
+    p2 = L1 * np.array([math.cos(v2), math.sin(v2)])
+    d = p2 - p1
+    span = float(np.hypot(*d))
+    if span >= 2 * L2:
+        raise ReglabError(
+            f"driven angles v1 = {v1:g}, v2 = {v2:g} rad put the elbows {span:g} m apart, more than 2 L2 = "
+            f"{2 * L2:g} m: the loop cannot close; bring v1 and v2 closer"
+        )
+    if span < 1e-9 * L1:
+        raise ReglabError(
+            f"driven angles v1 = {v1:g}, v2 = {v2:g} rad put both elbows at one point: the tip is not determined "
+            "(a singular configuration); use v1 != v2"
+        )
+    half = math.sqrt(L2 * L2 - span * span / 4)
+    return (p1 + p2) / 2 + sign * half * _rot90(d) / span
+
+
+def angles_from_tip(x3: float, y3: float, L1: float, L2: float, branch: str = "left") -> tuple[float, float]:
+    """Driven angles ``(v1, v2)`` in (-pi, pi] rad that put the tip at ``(x3, y3)`` (m) on ``branch``.
+
+    The elbows are the two intersections of the circle of radius L1 about the
+    base and the circle of radius L2 about the tip; the branch says which
+    driven link takes which (see :func:`tip_from_angles`).  Requires
+    ``|L2 - L1| < |p3| < L1 + L2``.
+    """
+    sign = _branch_sign(branch)
+    rho = math.hypot(x3, y3)
+    if not (abs(L2 - L1) < rho < L1 + L2):
+        raise ReglabError(
+            f"tip ({x3:g}, {y3:g}) m is {rho:g} m from the base, outside the reachable annulus "
+            f"({abs(L2 - L1):g}, {L1 + L2:g}) m of L1 = {L1:g} m, L2 = {L2:g} m"
+        )
+    along = (rho * rho + L1 * L1 - L2 * L2) / (2 * rho)
+    across = math.sqrt(max(L1 * L1 - along * along, 0.0))
+    ux, uy = x3 / rho, y3 / rho
+    left = np.array([along * ux - across * uy, along * uy + across * ux])
+    right = np.array([along * ux + across * uy, along * uy - across * ux])
+    # Elbow 1 on the left of the base-to-tip line gives (p2 - p1) x (p3 - p1) of the sign of
+    # rho^2 + L2^2 - L1^2 (positive whenever L2 >= L1).
+    if sign * (rho * rho + L2 * L2 - L1 * L1) > 0:
+        p1, p2 = left, right
+    else:
+        p1, p2 = right, left
+    return math.atan2(p1[1], p1[0]), math.atan2(p2[1], p2[0])
+
+
+def assemble(v1: float, v2: float, L1: float, L2: float, branch: str = "left") -> np.ndarray:
+    """``qpos = [v1, e1, v2, e2]`` (rad) of the closed loop for driven angles v1, v2 on ``branch``.
+
+    The elbow angles are the outer links' directions relative to their driven
+    links, so that both outer links end exactly at the tip of (3.16).
+    """
+    p3 = tip_from_angles(v1, v2, L1, L2, branch)
+    qpos = np.empty(4)
+    for k, v in enumerate((v1, v2)):
+        p = L1 * np.array([math.cos(v), math.sin(v)])
+        qpos[2 * k] = v
+        qpos[2 * k + 1] = _wrap(math.atan2(p3[1] - p[1], p3[0] - p[0]) - v)
+    return qpos
+
+
+def elbow_rates(qpos: np.ndarray, driven_rates: np.ndarray, L1: float, L2: float) -> np.ndarray:
+    """``[e1_dot, e2_dot]`` (rad/s) that keep the loop closed for driven rates ``[v1_dot, v2_dot]`` (rad/s).
+
+    Outer link k turns at ``(a_k x da_k/dt) / L2^2`` with ``a_k = p3 - p_k``
+    and ``da_k/dt = J v_dot - R p_k v_k_dot``; its elbow angle is relative to
+    its driven link.
+    """
+    points = loop_points(qpos, L1, L2)
+    p1, p2, p3 = points["p1"], points["p2"], points["tip1"]
+    y = np.concatenate([p1, p2, p3])
+    tip_rate = closed_chain_jacobian(y) @ driven_rates
+    rates = np.empty(2)
+    for k, p in enumerate((p1, p2)):
+        side = p3 - p
+        side_rate = tip_rate - _rot90(p) * driven_rates[k]
+        rates[k] = _cross(side, side_rate) / float(side @ side) - driven_rates[k]
+    return rates
+
+
+def loop_points(qpos: np.ndarray, L1: float, L2: float) -> dict[str, np.ndarray]:
+    """Elbows ``p1, p2`` and the two outer links' ends ``tip1, tip2`` (m) from ``qpos = [v1, e1, v2, e2]``.
+
+    ``qpos`` may be one state (shape (4,)) or rows of states (shape (n, 4));
+    the loop's violation is ``|tip1 - tip2|``.
+    """
+    q = np.asarray(qpos, dtype=float)
+    v1, e1, v2, e2 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    p1 = L1 * np.stack([np.cos(v1), np.sin(v1)], axis=-1)
+    p2 = L1 * np.stack([np.cos(v2), np.sin(v2)], axis=-1)
+    tip1 = p1 + L2 * np.stack([np.cos(v1 + e1), np.sin(v1 + e1)], axis=-1)
+    tip2 = p2 + L2 * np.stack([np.cos(v2 + e2), np.sin(v2 + e2)], axis=-1)
+    return {"p1": p1, "p2": p2, "tip1": tip1, "tip2": tip2}
+
+
+def tip_gain(rho: float | np.ndarray, L1: float, L2: float) -> float | np.ndarray:
+    """K1 of ``J = K1 H``: ``rho^2 / (rho^2 + L2^2 - L1^2)`` for the tip at distance rho (m) from the base."""
+    rho2 = np.square(rho)
+    return rho2 / (rho2 + L2 * L2 - L1 * L1)
+
+
+def _branch_sign(branch: str) -> float:
+    if branch not in BRANCHES:
+        raise ReglabError(f"branch {branch!r} is not accepted; use one of {', '.join(BRANCHES)}")
+    return BRANCHES[branch]
+
+
+def reduced_inertia(qpos: np.ndarray, L1: float, L2: float, width: float, density: float) -> np.ndarray:
+    """The loop's inertia matrix in the driven angles, ``T = v_dot^T M v_dot / 2`` (kg m^2), from first principles.
+
+    Independent of MuJoCo: each bar is a box of length L, square cross section
+    ``width`` and the given density (mass ``m = density width^2 L``, inertia
+    about its centre ``m (L^2 + width^2) / 12``); a driven link turns about the
+    base at ``v_k_dot``; an outer link's centre moves at ``(p_k_dot + p3_dot) / 2``
+    and it turns at ``(a_k x a_k_dot) / L2^2`` (:func:`elbow_rates`), all linear
+    in ``v_dot`` through the closed-chain Jacobian.
+    """
+    m1, m2 = density * width**2 * L1, density * width**2 * L2
+    hinge = m1 * (L1**2 + width**2) / 12 + m1 * L1**2 / 4
+    centre = m2 * (L2**2 + width**2) / 12
+    points = loop_points(qpos, L1, L2)
+    p3 = points["tip1"]
+    J = closed_chain_jacobian(np.concatenate([points["p1"], points["p2"], p3]))
+    M = hinge * np.eye(2)
+    for k, p in enumerate((points["p1"], points["p2"])):
+        P = np.zeros((2, 2))
+        P[:, k] = _rot90(p)  # the elbow's velocity per driven rate
+        G_centre = 0.5 * (P + J)
+        g_turn = (_rot90(p3 - p) @ (J - P)) / L2**2
+        M += m2 * G_centre.T @ G_centre + centre * np.outer(g_turn, g_turn)
+    return M
+
+
+def workspace_annulus(L1: float, L2: float) -> tuple[float, float]:
+    """The radii (m) between which the lab lets the tip go: the reachable annulus less 5 % of L1 + L2 at each rim.
+
+    Both rims are singular, and there the loop can pass from one branch to
+    the other.  At the outer rim (and at the inner one when L2 > L1) the two
+    driven links coincide: p1 = p2, the tip is not determined by v1 and v2,
+    and det H = 0.  With L1 = L2 the inner rim is the base itself: the driven
+    links point opposite ways (p1 = -p2), the tip sits at the elbows'
+    midpoint, the two solutions of (3.16) meet, and H and J lose rank.  The
+    margin keeps ``s_min / s_max`` of H at 0.05 or more in the thesis's arm
+    (``s_min = rho / sqrt 2`` near the base).
+    """
+    margin = 0.05 * (L1 + L2)
+    return abs(L2 - L1) + margin, L1 + L2 - margin
+
+
+class FiveBarPhysics(Physics):
+    """Named physical quantities of the five-bar model."""
+
+    def driven_angles(self) -> np.ndarray:
+        """``[v1, v2]`` in rad."""
+        q = self.named.data.qpos
+        return np.array([q["v1"][0], q["v2"][0]])
+
+    def elbows(self) -> tuple[np.ndarray, np.ndarray]:
+        """World positions (m) of elbow 1 and elbow 2 (x, y)."""
+        x = self.named.data.site_xpos
+        return x["elbow1"][:2].copy(), x["elbow2"][:2].copy()
+
+    def tip(self) -> np.ndarray:
+        """World position (m) of the tip, as the end of outer link 1 (x, y)."""
+        return self.named.data.site_xpos["tip1"][:2].copy()
+
+    def loop_violation(self) -> float:
+        """Distance (m) between the two outer links' ends, which the connect constraint holds together."""
+        x = self.named.data.site_xpos
+        return float(np.linalg.norm(x["tip1"] - x["tip2"]))
+
+
+def _segment_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance (m) from the base to the straight segment a -> b."""
+    d = b - a
+    length2 = float(d @ d)
+    s = 0.0 if length2 == 0.0 else min(max(-float(a @ d) / length2, 0.0), 1.0)
+    return float(np.hypot(*(a + s * d)))
+
+
+class FiveBarLab(Lab):
+    """The thesis's robot arm: a closed loop of four bars driven at the base, tip under task-space PID (Lab 5)."""
+
+    name = "fivebar"
+    title = "robot arm, a closed kinematic loop: task-space PID through H^-1 (thesis 3.6)"
+    mjcf = "fivebar.xml"
+    physics_class = FiveBarPhysics
+    parameters = (
+        Parameter("L1", 1.0, "m", "driven link length", 0.01, 10.0),
+        Parameter("L2", 1.0, "m", "outer link length (L2 >= L1)", 0.01, 10.0),
+        Parameter("width", 0.1, "m", "bar cross section, square side", 1e-3, 1.0),
+        Parameter("density", 7700.0, "kg/m^3", "bar density", 1.0, 30000.0),
+        Parameter("torque_limit", 4000.0, "N m", "actuator range +-torque_limit (spec: peak <= half)", 1e-6, 1e7),
+        Parameter(
+            "branch",
+            "left",
+            "",
+            "left: driven link 1 counterclockwise of the base-to-tip line",
+            choices=("left", "right"),
+        ),
+        Parameter("start_x", 0.0, "m", "tip at the start, x", -20.0, 20.0),
+        Parameter("start_y", 1.41421356237, "m", "tip at the start, y", -20.0, 20.0),
+        Parameter("target_x", 0.5, "m", "reach: the target, x", -20.0, 20.0),
+        Parameter("target_y", 1.0, "m", "reach: the target, y", -20.0, 20.0),
+        Parameter("square_x", 0.0, "m", "waypoints: centre of the square, x", -20.0, 20.0),
+        Parameter("square_y", 1.2, "m", "waypoints: centre of the square, y", -20.0, 20.0),
+        Parameter("square_side", 0.4, "m", "waypoints: side of the square", 1e-3, 20.0),
+        Parameter("dwell", 8.0, "s", "time given to each target", 0.01, 1e4),
+        Parameter("time_bound", 6.0, "s", "spec: within 1 mm of each target this long after it is set", 0.0, 1e4),
+        Parameter(
+            "controller",
+            "thesis",
+            "",
+            "default controller: thesis (H^-1) or jacobian (exact J^-1)",
+            choices=("thesis", "jacobian"),
+        ),
+        Parameter("K2", 2400.0, "N m", "PID gain (per rad of resolved joint error)", 0.0, 1e9),
+        Parameter("Ti", 1.2, "s", "PID integral time (inf: no integral)", 1e-6, math.inf),
+        Parameter("Td", 0.4, "s", "PID derivative time", 0.0, 1e3),
+        Parameter("Tf", 0.04, "s", "time constant of the derivative's low-pass filter", 0.0, 1e3),
+        Parameter("dls_threshold", 0.05, "", "damped least squares below this s_min / s_max", 1e-6, 0.9),
+        Parameter("noise_width", 0.0, "m", "measurement noise uniform in [-w/2, w/2] on every point", 0.0, 0.1),
+        Parameter("control_period", 0.01, "s", "controller sample time", 1e-3, 0.1),
+        Parameter("timestep", 0.001, "s", "physics time step", 1e-5, 0.001),
+    )
+    parameter_sets: ClassVar[dict[str, dict[str, float | str]]] = {
+        # Hagernäs's arm: 1 m bars of 0.1 m square steel (77 kg each); gains for three poles at -2.5 rad/s.
+        "thesis": {},
+        # A desk-sized arm: 15 cm and 20 cm aluminium bars, 2 cm square; gains for three poles at -8 rad/s.
+        "desk": {
+            "L1": 0.15,
+            "L2": 0.2,
+            "width": 0.02,
+            "density": 2700.0,
+            "torque_limit": 4.0,
+            "start_x": 0.0,
+            "start_y": 0.275624267,
+            "target_x": 0.08,
+            "target_y": 0.2,
+            "square_x": 0.0,
+            "square_y": 0.22,
+            "square_side": 0.08,
+            "dwell": 3.0,
+            "time_bound": 2.0,
+            "K2": 2.0,
+            "Ti": 0.375,
+            "Td": 0.125,
+            "Tf": 0.0125,
+        },
+    }
+    default_parameter_set = "thesis"
+    default_scenario = "reach"
+    max_duration = 1e4
+
+    @classmethod
+    def check_parameters(cls, params) -> None:
+        if params["L2"] < params["L1"]:
+            raise ReglabError(
+                f"L2 = {params['L2']:g} m is shorter than L1 = {params['L1']:g} m; this lab needs L2 >= L1 "
+                "(shorter outer links put a singular circle inside the workspace, where the thesis's H^-1 "
+                "controller changes sign)"
+            )
+        if params["width"] > 0.5 * params["L1"]:
+            raise ReglabError(
+                f"width = {params['width']:g} m is not slender next to L1 = {params['L1']:g} m; use width <= L1 / 2"
+            )
+        if params["time_bound"] >= params["dwell"]:
+            raise ReglabError(
+                f"time_bound = {params['time_bound']:g} s must be shorter than dwell = {params['dwell']:g} s "
+                "(the time each target is held)"
+            )
+
+    # ------------------------------------------------------------------ model
+    def edit_model(self, spec: mujoco.MjSpec) -> None:
+        p = self.params
+        L1, L2, w = p["L1"], p["L2"], p["width"]
+        spec.option.timestep = p["timestep"]
+        # Bars stacked one width apart in z: link1, outer1, outer2, link2 from the bottom.
+        for name, length, level in (("link1", L1, -1.5), ("outer1", L2, -0.5), ("outer2", L2, 0.5), ("link2", L1, 1.5)):
+            geom = spec.geom(name)
+            geom.size = [length / 2, w / 2, w / 2]
+            geom.pos = [length / 2, 0.0, level * w]
+            geom.density = p["density"]
+        for k in (1, 2):
+            spec.body(f"outer{k}").pos = [L1, 0.0, 0.0]
+            spec.site(f"elbow{k}").pos = [L1, 0.0, 0.0]
+            spec.site(f"tip{k}").pos = [L2, 0.0, 0.0]
+        for site in ("elbow1", "elbow2", "tip1", "tip2"):
+            spec.site(site).size = [0.3 * w, 0.0, 0.0]
+        pivot = spec.geom("pivot")
+        pivot.size = [0.6 * w, 2.2 * w, 0.0]
+        floor = spec.geom("floor")
+        floor.size = [1.5 * (L1 + L2), 1.5 * (L1 + L2), 0.1]
+        floor.pos = [0.0, 0.0, -3.0 * w]
+        for motor in ("M1", "M2"):
+            spec.actuator(motor).ctrlrange = [-p["torque_limit"], p["torque_limit"]]
+
+    # ---------------------------------------------------------------- signals
+    def make_states(self) -> Sequence[Signal]:
+        angles = (
+            Signal("v1", "rad", "driven link 1's angle from +x", limit=1e3),
+            Signal("e1", "rad", "outer link 1's angle relative to driven link 1", limit=1e3),
+            Signal("v2", "rad", "driven link 2's angle from +x", limit=1e3),
+            Signal("e2", "rad", "outer link 2's angle relative to driven link 2", limit=1e3),
+        )
+        return angles + tuple(Signal(f"{s.name}_dot", "rad/s", f"rate of {s.name}", limit=1e4) for s in angles)
+
+    def make_inputs(self) -> Sequence[Signal]:
+        return (Signal("M1", "N m", "torque on driven link 1"), Signal("M2", "N m", "torque on driven link 2"))
+
+    def make_outputs(self) -> Sequence[Output]:
+        # The thesis's three position sensors, in the plane: entries 0 (x) and 1 (y) of each 3D framepos.
+        w = self.params["noise_width"]
+        points = (("1", "elbow1", "elbow 1"), ("2", "elbow2", "elbow 2"), ("3", "tip", "the tip"))
+        return tuple(
+            Output(f"{axis}{k}", "m", f"measured {axis} of {what}", sensor=f"{sensor}[{j}]", noise_width=w)
+            for k, sensor, what in points
+            for j, axis in enumerate("xy")
+        )
+
+    def make_references(self) -> Sequence[Signal]:
+        return (Signal("x_ref", "m", "tip target, x"), Signal("y_ref", "m", "tip target, y"))
+
+    def make_operating_points(self) -> Mapping[str, OperatingPoint]:
+        p = self.params
+        points = {}
+        for name, x, y, what in (
+            ("start", p["start_x"], p["start_y"], "the reach scenario's start"),
+            ("target", p["target_x"], p["target_y"], "the reach scenario's target"),
+        ):
+            try:
+                qpos = self.qpos_at_tip(x, y)
+            except ReglabError:
+                continue  # reported with the scenario that uses it
+            points[name] = OperatingPoint(
+                qpos=qpos, qvel=np.zeros(4), ctrl=np.zeros(2), name=name, description=f"at rest with the tip at {what}"
+            )
+        return points or {"default": OperatingPoint(name="default")}
+
+    # -------------------------------------------------------------- assembly
+    def qpos_at_tip(self, x: float, y: float) -> np.ndarray:
+        """``qpos`` with the tip at ``(x, y)`` (m) on the lab's branch (raises ReglabError outside the workspace)."""
+        p = self.params
+        v1, v2 = angles_from_tip(x, y, p["L1"], p["L2"], p["branch"])
+        return assemble(v1, v2, p["L1"], p["L2"], p["branch"])
+
+    def initial_physics_state(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The start, assembled analytically on the lab's branch so that the loop is closed at t = 0.
+
+        ``scenario.initial_state`` gives the driven angles ``v1, v2`` (rad) and
+        optionally their rates ``v1_dot, v2_dot`` (rad/s); the elbow angles and
+        rates follow from the closed chain.  Elbow values given as well must
+        agree with the assembly (to 1e-9 rad); an open loop would snap shut
+        through a large transient.
+        """
+        p = self.params
+        L1, L2 = p["L1"], p["L2"]
+        names = self.state_names
+        given = dict(scenario.initial_state)
+        for key in given:
+            if key not in names:
+                raise ReglabError(f"unknown state {key!r} in scenario {scenario.name}; use one of {', '.join(names)}")
+        default = self.operating_point(None).qpos
+        v1 = float(given.get("v1", default[0] if default is not None else 0.0))
+        v2 = float(given.get("v2", default[2] if default is not None else 0.0))
+        qpos = assemble(v1, v2, L1, L2, p["branch"])
+        rho = float(np.hypot(*loop_points(qpos, L1, L2)["tip1"]))
+        inner, outer = workspace_annulus(L1, L2)
+        if not inner <= rho <= outer:
+            raise ReglabError(
+                f"scenario {scenario.name} starts with the tip {rho:g} m from the base on branch {p['branch']}; "
+                f"start it between {inner:g} and {outer:g} m"
+            )
+        driven_rates = np.array([float(given.get("v1_dot", 0.0)), float(given.get("v2_dot", 0.0))])
+        rates = elbow_rates(qpos, driven_rates, L1, L2)
+        qvel = np.array([driven_rates[0], rates[0], driven_rates[1], rates[1]])
+        for j, key in ((1, "e1"), (3, "e2")):
+            if key in given and abs(_wrap(float(given[key]) - qpos[j])) > 1e-9:
+                raise ReglabError(
+                    f"scenario {scenario.name}: {key} = {given[key]:g} rad does not close the loop (the assembly on "
+                    f"branch {p['branch']} gives {qpos[j]:.9g} rad); give only v1 and v2"
+                )
+            if f"{key}_dot" in given and abs(float(given[f"{key}_dot"]) - qvel[j]) > 1e-9 * (1 + abs(qvel[j])):
+                raise ReglabError(
+                    f"scenario {scenario.name}: {key}_dot = {given[f'{key}_dot']:g} rad/s does not keep the loop "
+                    f"closed (the chain gives {qvel[j]:.9g} rad/s); give only v1_dot and v2_dot"
+                )
+        return qpos, qvel, np.zeros(self.model.na)
+
+    # -------------------------------------------------------------- scenarios
+    def square_corners(self) -> np.ndarray:
+        """The waypoints' square, corner by corner counterclockwise from the lower left (m), shape (4, 2)."""
+        p = self.params
+        c, h = np.array([p["square_x"], p["square_y"]]), p["square_side"] / 2
+        return c + h * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+
+    def _check_path(self, scenario: str, points: list[tuple[str, np.ndarray]]) -> None:
+        """Refuse, before any run, a start or target outside the workspace or a move that crosses its rim."""
+        p = self.params
+        inner, outer = workspace_annulus(p["L1"], p["L2"])
+        accepted = f"keep the tip between {inner:g} and {outer:g} m from the base"
+        for label, point in points:
+            rho = float(np.hypot(*point))
+            if not inner <= rho <= outer:
+                raise ReglabError(
+                    f"{scenario}: {label} ({point[0]:g}, {point[1]:g}) m is {rho:g} m from the base, outside the "
+                    f"arm's workspace (L1 = {p['L1']:g} m, L2 = {p['L2']:g} m); {accepted}"
+                )
+        for (la, a), (lb, b) in itertools.pairwise(points):
+            gap = _segment_distance(a, b)
+            if gap < inner:
+                raise ReglabError(
+                    f"{scenario}: the move from {la} to {lb} passes {gap:g} m from the base, inside the singular "
+                    f"inner rim where the loop can change branch; {accepted} along the straight line between targets"
+                )
+
+    def make_scenarios(self) -> Mapping[str, Scenario]:
+        p = self.params
+        start = np.array([p["start_x"], p["start_y"]])
+        target = np.array([p["target_x"], p["target_y"]])
+        self._check_path(
+            "reach", [("the start (start_x, start_y)", start), ("the target (target_x, target_y)", target)]
+        )
+        corners = self.square_corners()
+        labels = [f"corner {k + 1} of the square (square_x, square_y, square_side)" for k in range(4)]
+        self._check_path("waypoints", [*zip(labels, corners, strict=True), (labels[0], corners[0])])
+        dwell = p["dwell"]
+
+        def spec() -> Spec:
+            return Spec(
+                (
+                    Requirement(
+                        "time_to_target",
+                        p["time_bound"],
+                        "<=",
+                        "s",
+                        "latest entry into 1 mm of each target, for good, after the target is set",
+                        signal="derived.tip_error",
+                    ),
+                    Requirement(
+                        "peak_loop_violation",
+                        VIOLATION_BOUND,
+                        "<=",
+                        "m",
+                        "largest distance between the two ends of the loop at the tip",
+                        signal="derived.loop_violation",
+                    ),
+                    Requirement(
+                        "peak_torque", p["torque_limit"] / 2, "<=", "N m", "largest |M1|, |M2|", signal="input.M1"
+                    ),
+                    Requirement(
+                        "branch_changes", 0, "<=", "", "times the loop left its branch", signal="derived.branch"
+                    ),
+                )
+            )
+
+        def at(point: np.ndarray) -> dict[str, float]:
+            qpos = self.qpos_at_tip(*point)
+            return {"v1": float(qpos[0]), "v2": float(qpos[2])}
+
+        return {
+            "reach": Scenario(
+                name="reach",
+                description="the tip swings in from the start to one target (thesis figs 3.19-3.20)",
+                duration=dwell,
+                initial_state=at(start),
+                reference=Reference(tuple(target)),
+                spec=spec(),
+            ),
+            "waypoints": Scenario(
+                name="waypoints",
+                description="the tip traces a square corner by corner, each corner held for dwell s",
+                duration=4 * dwell,
+                initial_state=at(corners[0]),
+                reference=Reference(
+                    tuple(corners[1]), tuple((k * dwell, tuple(corners[(k + 1) % 4])) for k in range(1, 4))
+                ),
+                spec=spec(),
+            ),
+        }
+
+    # -------------------------------------------------------------- control
+    def default_controller(self, scenario: Scenario) -> TaskSpacePID:
+        p = self.params
+        cls = ThesisTaskSpacePID if p["controller"] == "thesis" else JacobianTaskSpacePID
+        return cls(
+            p["control_period"],
+            p["K2"],
+            p["Ti"],
+            p["Td"],
+            Tf=p["Tf"],
+            torque_limits=self.input_limits,
+            dls_threshold=p["dls_threshold"],
+        )
+
+    def triple_pole_gains(self, omega: float, qpos: np.ndarray | None = None) -> dict[str, float]:
+        """PID gains that put the closed loop's three poles at ``-omega`` (rad/s) for the heavier mode at ``qpos``.
+
+        Through the exact ``J^-1`` the loop near a target is, mode by mode of the
+        reduced inertia M (eigenvalue ``m``), ``m s^3 + K2 Td s^2 + K2 s + K2 / Ti``;
+        ``(s + omega)^3`` gives ``K2 = 3 m omega^2``, ``Td = 1 / omega``,
+        ``Ti = 3 / omega``.  The lighter mode then has faster, still well-damped
+        poles.  ``qpos`` defaults to the start of the scenarios.
+        """
+        p = self.params
+        if qpos is None:
+            qpos = self.operating_point(None).qpos
+        heavy = float(np.linalg.eigvalsh(reduced_inertia(qpos, p["L1"], p["L2"], p["width"], p["density"]))[-1])
+        return {"K2": 3 * heavy * omega**2, "Td": 1 / omega, "Ti": 3 / omega}
+
+    def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
+        """``|tip - target|^2 / (L1 + L2)^2 + 0.01 |u|^2 / torque_limit^2`` (dimensionless; minus the dm_env reward)."""
+        p = self.params
+        tip = loop_points(np.asarray(state[:4]), p["L1"], p["L2"])["tip1"]
+        error = float(np.sum((tip - np.asarray(reference)) ** 2)) / (p["L1"] + p["L2"]) ** 2
+        return error + 0.01 * float(np.sum(np.square(inputs))) / p["torque_limit"] ** 2
+
+    def derived_signals(self) -> Sequence[Signal]:
+        return (
+            Signal("tip_x", "m", "true tip x (end of outer link 1)"),
+            Signal("tip_y", "m", "true tip y"),
+            Signal("tip_error", "m", "distance from the true tip to the target"),
+            Signal("loop_violation", "m", "distance between the ends of the two outer links"),
+            Signal("branch", "", "+1 left, -1 right: sign of (p2 - p1) x (p3 - p1)"),
+        )
+
+    def compute_derived(self, trajectory: Trajectory, start: int, stop: int) -> np.ndarray:
+        p = self.params
+        points = loop_points(trajectory.values("state")[start:stop, :4], p["L1"], p["L2"])
+        tip = points["tip1"]
+        error = np.hypot(*(tip - trajectory.values("reference")[start:stop]).T)
+        violation = np.hypot(*(points["tip1"] - points["tip2"]).T)
+        branch = np.sign(_cross(points["p2"] - points["p1"], tip - points["p1"]))
+        return np.column_stack([tip, error, violation, branch])
+
+    # -------------------------------------------------------------- metrics
+    def target_segments(self, trajectory: Trajectory, scenario: Scenario) -> list[tuple[float, float, np.ndarray]]:
+        """``(set at, held until, target)`` for each target of the scenario that the run reached (s, s, m)."""
+        ref = scenario.reference
+        times = [0.0, *ref.step_times()]
+        targets = [np.array(ref.initial), *(np.array(v) for _, v in ref.steps)]
+        t_end = float(trajectory.time[-1]) + trajectory.sample_time
+        ends = [*times[1:], t_end]
+        return [(a, min(b, t_end), x) for a, b, x in zip(times, ends, targets, strict=True) if a <= trajectory.time[-1]]
+
+    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+        t = trajectory.time
+        error = trajectory["derived.tip_error"]
+        branch = trajectory["derived.branch"]
+        sign = BRANCHES[self.params["branch"]]
+        worst, finals = 0.0, []
+        for t0, t1, _ in self.target_segments(trajectory, scenario):
+            inside = (t >= t0 - 1e-9) & (t < t1 - 1e-9)
+            ts, es = t[inside], error[inside]
+            outside = np.flatnonzero(es > TARGET_BAND)
+            if outside.size == 0:
+                took = 0.0
+            elif outside[-1] == es.size - 1:
+                took = math.inf  # still outside when the next target came (or the run ended)
+            else:
+                took = float(ts[outside[-1] + 1] - t0)
+            worst = max(worst, took)
+            finals.append(float(es[-1]))
+        metrics = {
+            "time_to_target": worst,
+            "final_error": max(finals),
+            "peak_loop_violation": float(np.max(trajectory["derived.loop_violation"])),
+            "peak_torque": float(np.max(np.abs(trajectory.values("input")))),
+            "branch_changes": float(np.count_nonzero(np.diff(branch) != 0) + np.count_nonzero(branch[:1] != sign)),
+        }
+        if "signal.damping" in trajectory:
+            metrics["damped_fraction"] = float(np.mean(trajectory["signal.damping"] > 0))
+            metrics["saturated_fraction"] = float(np.mean(trajectory["signal.saturation"] > 1))
+            metrics["min_rcond"] = float(np.min(trajectory["signal.rcond"]))
+        return metrics
+
+    def guides(self, trajectory: Trajectory, scenario: Scenario) -> list[Guide]:
+        t_end = float(trajectory.time[-1])
+        span = np.array([0.0, t_end])
+        bound = self.params["time_bound"]
+        half = self.params["torque_limit"] / 2
+        guides = [
+            Guide("violation_bound", "derived.loop_violation", span, np.full(2, VIOLATION_BOUND)),
+            *(Guide(f"{u}_upper", f"input.{u}", span, np.full(2, half)) for u in ("M1", "M2")),
+            *(Guide(f"{u}_lower", f"input.{u}", span, np.full(2, -half)) for u in ("M1", "M2")),
+        ]
+        for k, (t0, t1, _) in enumerate(self.target_segments(trajectory, scenario)):
+            if t0 + bound < t1:
+                times = np.array([t0 + bound, min(t1, t_end)])
+                guides.append(Guide(f"target_band_{k + 1}", "derived.tip_error", times, np.full(2, TARGET_BAND)))
+        return guides
+
+    def panels(self) -> list[tuple[str, list[str]]]:
+        return [
+            ("tip x [m]", ["derived.tip_x", "output.x3", "reference.x_ref"]),
+            ("tip y [m]", ["derived.tip_y", "output.y3", "reference.y_ref"]),
+            ("distance to the target [m]", ["derived.tip_error", "signal.ex", "signal.ey"]),
+            ("torques [N m]", ["input.M1", "input.M2"]),
+            ("loop violation [m]", ["derived.loop_violation"]),
+            ("branch", ["derived.branch"]),
+            ("det H [m^2]", ["signal.det_H"]),
+            ("singularity handling", ["signal.rcond", "signal.damping", "signal.saturation"]),
+            ("angles [rad]", ["state.v1", "state.v2", "state.e1", "state.e2"]),
+        ]
+
+    # -------------------------------------------------------------- recording
+    def _overlay_z(self) -> float:
+        # Just above the top bar (link 2 spans 1 to 2 widths above the plane of the sites).
+        return 2.2 * self.params["width"]
+
+    def record_block(self, rec, trajectory: Trajectory, start: int, stop: int) -> None:
+        import rerun as rr
+
+        from labs.recording import FRAME_RATE
+
+        stride = max(1, round(1.0 / (FRAME_RATE * trajectory.sample_time)))
+        rows = np.arange(start + (-start) % stride, stop, stride)
+        if rows.size == 0:
+            return
+        p = self.params
+        z = self._overlay_z()
+        points = loop_points(trajectory.values("state")[rows, :4], p["L1"], p["L2"])
+
+        def lift(xy: np.ndarray) -> np.ndarray:
+            return np.column_stack([xy, np.full(len(xy), z)])
+
+        indexes = [
+            rr.TimeColumn("step", sequence=rows.astype(np.int64)),
+            rr.TimeColumn("sim_time", duration=np.array(trajectory.time[rows], dtype=np.float64)),
+        ]
+        ones = np.ones(rows.size, dtype=np.int64)
+        rec.send_columns(
+            "/world/tip", indexes=indexes, columns=rr.Points3D.columns(positions=lift(points["tip1"])).partition(ones)
+        )
+        rec.send_columns(
+            "/world/target",
+            indexes=indexes,
+            columns=rr.Points3D.columns(positions=lift(trajectory.values("reference")[rows])).partition(ones),
+        )
+        origin = np.zeros((rows.size, 2))
+        chain = np.stack([origin, points["p1"], points["tip1"], points["tip2"], points["p2"], origin], axis=1)
+        strips = np.concatenate([chain, np.full((*chain.shape[:2], 1), z)], axis=2)
+        rec.send_columns(
+            "/world/loop", indexes=indexes, columns=rr.LineStrips3D.columns(strips=list(strips)).partition(ones)
+        )
+
+    def record_final(self, rec, trajectory: Trajectory, scenario: Scenario) -> None:
+        import rerun as rr
+
+        p = self.params
+        z = self._overlay_z()
+        path = np.column_stack([trajectory["derived.tip_x"], trajectory["derived.tip_y"], np.full(len(trajectory), z)])
+        rec.log("/world/tip_path", rr.LineStrips3D([path], colors=[[40, 160, 60]]), static=True)
+        segments = self.target_segments(trajectory, scenario)
+        targets = np.array([[*x, z] for _, _, x in segments])
+        rec.log(
+            "/world/targets",
+            rr.Points3D(
+                targets,
+                radii=0.3 * p["width"],
+                colors=[[200, 40, 40]],
+                labels=[f"target {k + 1}" for k in range(len(targets))],
+            ),
+            static=True,
+        )
+        angle = np.linspace(0.0, 2 * math.pi, 181)
+        circle = np.column_stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)])
+        rims = [circle * [r, r, 0.0] + [0.0, 0.0, z] for r in workspace_annulus(p["L1"], p["L2"])]
+        rec.log("/world/workspace", rr.LineStrips3D(rims, colors=[[120, 120, 120]]), static=True)
