@@ -21,7 +21,16 @@ from analysis.design import (
 )
 from analysis.errors import ReglabError
 from analysis.linearize import OperatingPoint, continuous_dynamics, linearize, linearize_discrete, sensor_indices
-from analysis.metrics import StepInfo, overshoot, rise_time, settling_time, steady_state_error, step_info
+from analysis.metrics import (
+    StepInfo,
+    dc_gain,
+    lti_step_info,
+    overshoot,
+    rise_time,
+    settling_time,
+    steady_state_error,
+    step_info,
+)
 from analysis.riccati import RiccatiError, care_residual, is_detectable, is_stabilizable, solve_are
 
 __all__ = [
@@ -34,12 +43,14 @@ __all__ = [
     "care_residual",
     "continuous_dynamics",
     "dare_residual",
+    "dc_gain",
     "is_detectable",
     "is_stabilizable",
     "kalman",
     "linearize",
     "linearize_discrete",
     "lq",
+    "lti_step_info",
     "overshoot",
     "rise_time",
     "sampled_cost",

@@ -6,17 +6,54 @@ the step size ``target - initial``, so negative steps give the same numbers as
 positive ones.  A response that is still outside the band at the end of the
 record has not settled: its settling time is ``inf``, never a number that looks
 like success.  A step of size zero has no normalized metrics and raises.
+
+Three ways step metrics go wrong, each reported against python-control's
+``step_info`` and each handled (and tested) here:
+
+* **python-control issue #554** (overshoot of a biproper system): the output
+  of a system with direct feedthrough jumps at the step, so the first sample
+  of ``step_response`` is already ``D * step``, not the value before the step;
+  measuring from it gave 29.7 % overshoot where the truth is 18.3 %.  Here the
+  initial value is the last sample *before* the step when the record has one;
+  a record that starts at the step instant takes its first sample, which is
+  right for a strictly proper system only -- pass ``initial`` otherwise, as
+  :func:`lti_step_info` does (a step response starts from rest, 0).
+* **python-control issue #337** (negative steps): a response that goes to a
+  negative final value broke rise and settling time (an IndexError).  Here
+  every metric is normalized by the signed step size, so a step down gives
+  exactly the numbers of its mirror image.
+* **python-control issue #640** (undefined DC gain): ``dcgain()`` of a
+  transfer function with a pole and a zero both at s = 0 is 0/0 = NaN, and
+  ``step_info`` then returned NaN for everything.  :func:`dc_gain` cancels
+  common roots at s = 0 (z = 1 in discrete time) before evaluating, and says
+  plainly when the gain is infinite (an uncancelled integrator, whose step
+  response never settles: python-control issue #564).
+
+A response that never settles has ``settling_time = inf`` and one that never
+reaches the rise levels has ``rise_time = inf``; a target that is not finite
+(a NaN DC gain passed on) is refused with a one-line error.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
+import control
 import numpy as np
 
 from analysis.errors import ReglabError
 
-__all__ = ["StepInfo", "overshoot", "rise_time", "settling_time", "steady_state_error", "step_info"]
+__all__ = [
+    "StepInfo",
+    "dc_gain",
+    "lti_step_info",
+    "overshoot",
+    "rise_time",
+    "settling_time",
+    "steady_state_error",
+    "step_info",
+]
 
 
 @dataclass(frozen=True)
@@ -45,13 +82,22 @@ def _prepare(t, y, target, initial, t_step):
     if not np.all(np.diff(t) > 0):
         raise ReglabError("t must be strictly increasing")
     if not (np.isfinite(target)):
-        raise ReglabError(f"target must be finite; got {target}")
+        raise ReglabError(
+            f"target must be finite; got {target} (a NaN DC gain is 0/0: analysis.dc_gain cancels the common root)"
+        )
     t_step = t[0] if t_step is None else float(t_step)
     after = t >= t_step - 1e-12 * max(1.0, abs(t_step))
     if after.sum() < 2:
         raise ReglabError(f"the record has fewer than 2 samples after the step at t = {t_step}")
+    if initial is None:
+        # The value *before* the step (python-control issue #554): the first
+        # sample at the step instant may already hold a direct feedthrough's jump.
+        before = np.flatnonzero(~after)
+        initial = y[before[-1]] if before.size else y[after][0]
     t, y = t[after] - t_step, y[after]
-    initial = y[0] if initial is None else float(initial)
+    initial = float(initial)
+    if not math.isfinite(initial):
+        raise ReglabError(f"the initial value must be finite; got {initial}")
     size = float(target) - initial
     if size == 0 or not np.isfinite(size):
         raise ReglabError("the step has zero size (target equals the initial value): normalized metrics are undefined")
@@ -139,3 +185,118 @@ def step_info(
         initial=initial,
         target=target,
     )
+
+
+# ------------------------------------------------------------------ LTI systems
+def _cancel_root(num: np.ndarray, den: np.ndarray, root: float) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Divide ``root`` out of ``num`` and ``den`` as often as each has it; also return how often each had it.
+
+    A coefficient polynomial "has" the root when its value there is below
+    1e-10 of the sum of its coefficients' magnitudes (exact zeros, as in #640,
+    and round-off of a few ulps both pass; a genuine nonzero value does not).
+    """
+
+    def strip(coeffs: np.ndarray) -> tuple[np.ndarray, int]:
+        coeffs = np.trim_zeros(np.asarray(coeffs, dtype=float), "f")
+        count = 0
+        while coeffs.size > 1 and abs(np.polyval(coeffs, root)) <= 1e-10 * np.abs(coeffs).sum():
+            coeffs = np.polydiv(coeffs, [1.0, -root])[0]
+            count += 1
+        return coeffs, count
+
+    num, kn = strip(num)
+    den, kd = strip(den)
+    return num, den, kn, kd
+
+
+def _siso_polynomials(sys) -> tuple[np.ndarray, np.ndarray, bool]:
+    if not isinstance(sys, control.StateSpace | control.TransferFunction):
+        raise ReglabError(f"expected a python-control StateSpace or TransferFunction; got {type(sys).__name__}")
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ReglabError(
+            f"the system has {sys.ninputs} inputs and {sys.noutputs} outputs; pick one channel, e.g. sys[0, 0]"
+        )
+    tf = control.tf(sys) if isinstance(sys, control.StateSpace) else sys
+    return np.asarray(tf.num[0][0], dtype=float), np.asarray(tf.den[0][0], dtype=float), bool(sys.isdtime())
+
+
+def dc_gain(sys) -> float:
+    """The static gain of a stable SISO system, with common roots at s = 0 (z = 1) cancelled first.
+
+    python-control's ``dcgain()`` evaluates ``num(0) / den(0)``, which is
+    0/0 = NaN for a transfer function with a pole *and* a zero at the origin
+    (python-control issue #640) although the cancelled system has a perfectly
+    good gain.  Here each factor ``s`` (``z - 1`` in discrete time) that both
+    polynomials contain is divided out first.
+
+    Returns
+    -------
+    float
+        ``num(0) / den(0)`` after the cancellation (``num(1) / den(1)`` in
+        discrete time); 0 when the numerator keeps more roots there.
+
+    Raises
+    ------
+    ReglabError
+        When the denominator keeps more roots there (an integrator): the gain
+        is infinite and a step response never settles (python-control issue
+        #564); or for a MIMO system.
+    """
+    num, den, discrete = _siso_polynomials(sys)
+    root = 1.0 if discrete else 0.0
+    num, den, kn, kd = _cancel_root(num, den, root)
+    if kd > kn:
+        where = "z = 1" if discrete else "s = 0"
+        raise ReglabError(
+            f"the system keeps {kd - kn} uncancelled pole(s) at {where} (an integrator): its DC gain is infinite "
+            "and its step response grows without bound, so it has no final value"
+        )
+    if kn > kd:
+        return 0.0
+    return float(np.polyval(num, root) / np.polyval(den, root))
+
+
+def lti_step_info(sys, T=None, *, band: float = 0.02, n_points: int = 20001) -> StepInfo:
+    """Step metrics of a stable SISO python-control system, done right.
+
+    The response is ``control.step_response`` on a fine uniform grid
+    (``n_points`` samples up to ``T`` s, or up to python-control's own choice
+    of final time): python-control's default grid is coarse enough to move
+    the numbers (``control.step_info`` of the thesis's PID loop of Lab 2 gives
+    1.770 s settling time and 5.94 % overshoot on its grid; the response
+    itself has 1.744 s and 5.97 %).  The target is :func:`dc_gain` (#640),
+    the initial value is 0 -- the system starts from rest, whatever its first
+    sample says (#554) -- and every metric is normalized by the signed step
+    (#337).
+
+    Raises
+    ------
+    ReglabError
+        For an unstable or marginally stable system (after cancelling common
+        roots at the origin): its step response has no final value.
+    """
+    target = dc_gain(sys)  # first: an integrator gets its own message
+    num, den, discrete = _siso_polynomials(sys)
+    _, den_c, _, _ = _cancel_root(num, den, 1.0 if discrete else 0.0)
+    poles = np.roots(den_c) if den_c.size > 1 else np.array([])
+    unstable = np.abs(poles) >= 1.0 if discrete else poles.real >= 0.0
+    if unstable.any():
+        raise ReglabError(
+            f"the system has poles {np.round(poles[unstable], 6).tolist()} on or beyond the stability boundary: "
+            "its step response has no final value, so step metrics are undefined"
+        )
+    if T is None:
+        t_end = float(control.step_response(sys).time[-1])
+    else:
+        try:
+            t_end = float(T)
+        except (TypeError, ValueError):
+            raise ReglabError(f"T must be a final time in s; got {T!r}") from None
+        if not (math.isfinite(t_end) and t_end > 0):
+            raise ReglabError(f"T must be a positive final time in s; got {T!r}")
+    if discrete:
+        t = np.arange(0.0, t_end + 0.5 * sys.dt, sys.dt)
+    else:
+        t = np.linspace(0.0, t_end, max(int(n_points), 3))
+    response = control.step_response(sys, t)
+    return step_info(response.time, np.asarray(response.outputs).ravel(), target, initial=0.0, band=band)

@@ -66,6 +66,19 @@ measurement noise is 0.005 rad wide (+-0.14 degrees).  The spec:
   starts from the first measurement;
 * ``peak_torque`` <= 10 N m, half the actuator's range of +-20 N m, so the
   loop never relies on saturation.
+
+Scenario ``linear-vs-nonlinear`` (thesis chapter 4: how far does the linear model hold?)
+-----------------------------------------------------------------------------------------
+The rod is released at rest 0.2 rad from hanging straight down, no torque,
+beside the linearization at ``hanging`` (``theta'' = -(H m g / 2 J) theta``)
+started from the same deviation, for two periods of the small-angle swing
+(:mod:`labs.comparison`).  The report is the linearization error
+``max |theta - theta_lin| / max |theta_lin - pi|`` against amplitude: it grows
+like ``a^2`` (the swing's period lengthens, ``sin`` has no quadratic term),
+0.69 a^2 over two periods, so the linear model stays within 10 % up to
+0.38 rad (22 degrees), whatever g, m or H (time scales with the period).
+``tests/test_linear_vs_nonlinear.py`` checks the MuJoCo swing and that limit
+against the exact solution in Jacobi elliptic functions.
 """
 
 from __future__ import annotations
@@ -79,6 +92,7 @@ import numpy as np
 
 from analysis import OperatingPoint, settling_time
 from controllers import ObserverStateFeedback
+from labs.comparison import comparison_scenario
 from labs.core import Guide, Lab, Output, Parameter, Reference, Requirement, Scenario, Signal, Spec
 from labs.physics import Physics
 from labs.trajectory import Trajectory
@@ -233,6 +247,10 @@ class PendulumLab(Lab):
                 Requirement("peak_torque", 10.0, "<=", "N m", "largest |U|", signal="input.torque"),
             )
         )
+        # Two periods of the small-angle swing about hanging (capped: g may be tiny or zero).
+        p = self.params
+        restoring = p["H"] * p["m"] * p["g"] / (2 * p["J"])
+        horizon = min(2 * 2 * math.pi / math.sqrt(restoring), 60.0) if restoring > 0 else 10.0
         return {
             "balance": Scenario(
                 name="balance",
@@ -241,6 +259,19 @@ class PendulumLab(Lab):
                 initial_state={"theta": 0.1},
                 reference=Reference((0.0,), ((4.0, (0.2,)),)),
                 spec=spec,
+            ),
+            "linear-vs-nonlinear": comparison_scenario(
+                self,
+                operating_point="hanging",
+                direction={"theta": 1.0},
+                amplitude=0.2,
+                horizon=horizon,
+                compared=("theta",),
+                amplitudes=(0.01, 0.03, 0.1, 0.2, 0.4, 0.8, 1.6),
+                tolerance=0.1,
+                unit="rad",
+                description="released 0.2 rad from hanging, no torque, beside its linearization; "
+                "linearization error against amplitude",
             ),
         }
 

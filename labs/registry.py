@@ -14,9 +14,12 @@ __all__ = ["LABS", "lab_class", "lab_names", "load_lab"]
 #: Lab name -> "module:class".  One lab = one MJCF file + one module.
 LABS: dict[str, str] = {
     "dc_motor": "labs.dc_motor:DCMotorLab",  # Lab 1
+    "feedforward": "labs.feedforward:FeedforwardLab",  # Lab 2 (a python-control LTI plant, no MuJoCo model)
     "pendulum": "labs.pendulum:PendulumLab",  # Lab 3
     "tanks": "labs.tanks:TanksLab",  # Lab 4
     "fivebar": "labs.fivebar:FiveBarLab",  # Lab 5
+    "belt_drive": "labs.belt_drive:BeltDriveLab",  # thesis 2.3: a belt transmission as a joint equality
+    "two_masses": "labs.two_masses:TwoMassesLab",  # thesis 2.4: two masses and a spring, acausally
 }
 
 

@@ -1,0 +1,295 @@
+"""Modelling illustration (thesis 2.3, eq. 2.5): the belt transmission, an index-2 DAE, in MuJoCo.
+
+Two wheels coupled by a belt that does not slip (``assets/mjcf/belt_drive.xml``)::
+
+    J1 theta1'' = M - r1 F        (2.5a)  small wheel, torque M
+    J2 theta2'' = r2 F            (2.5b)  large wheel, belt force F
+    r1 theta1'  = r2 theta2'      (2.5c)  no slip
+
+The thesis reduces the DAE by differentiating (2.5c) twice (index 2) to the
+ODE ``(J1 + J2 r1^2 / r2^2) theta1'' = M``, with the belt force
+``F = J2 r1 M / (r2^2 J1 + r1^2 J2)``.  (As extracted, the thesis's (2.8) has
+``-r2^2 / J1`` where its derivation, and its own (2.9), give ``-r1^2 / J1``;
+and it names theta1' both x3 and x4, where x4 is theta2'.)
+
+MuJoCo does not differentiate anything: the belt is a joint equality
+constraint ``theta2 = (r1 / r2) theta1`` solved at every step as a stiff,
+damped *soft* constraint.  Its softness is set by ``solref`` (time constant
+``tc``, damping ratio 1) and ``solimp`` (a constant impedance ``d``) and is
+predictable, which the lab uses as a second check.  With ``A = 1/J2 +
+(r1/r2)^2 / J1`` (the constraint's true inverse inertia), MuJoCo's regularizer
+``R = (1 - d)/d * (1/J1 + 1/J2)`` (its diagonal approximation adds the two
+joints' inverse inertias and ignores the ratio), the stiffness
+``k = 1 / (d tc^2)`` (MuJoCo's ``1 / (d tc)^2`` times the impedance) and the
+damping ``b = 2 / (d tc)``:
+
+* the belt's slip ``v = theta2 - (r1/r2) theta1`` obeys
+  ``v'' = A / (A + R) (-b v' - k v) + R / (A + R) a0``, with ``a0 = -(r1/r2) M / J1``
+  the slip acceleration the torque would cause without the belt: a constant
+  torque leaves a steady slip ``v = R a0 / (A k)`` (1.04e-6 rad at 0.1 N m
+  here), and the slip's mode is the root pair of ``s^2 + A/(A+R) (b s + k)``
+  (-497 +- 41j 1/s), which MuJoCo's linearization shows;
+* a sudden change of the torque is carried by the belt at once only in the
+  fraction ``A / (A + R)`` (0.9923), the rest within a few ``tc``;
+* momentum goes where the reduced ODE says except for the slip,
+  ``J1 theta1'' + (r1/r2) J2 theta2'' = M`` exactly, so
+  ``theta1 - theta1_reduced = -(r1/r2) (J2 / Jeff) v``.
+
+Parameter set ``default`` (the thesis gives no numbers): r1 = 0.05 m,
+r2 = 0.15 m, J1 = 1e-3 kg m^2, J2 = 5e-2 kg m^2 (so Jeff = 6.56e-3 kg m^2),
+tc = 2 ms (MuJoCo's floor of two time steps), d = 0.999, RK4 at 1 ms.
+
+Scenario ``spin-up`` (open loop, no controller)
+-----------------------------------------------
+M = 0.1 N m for 2 s, -0.1 N m for 1 s (braking), then 0 (coasting) to 4 s.
+Derived signals: the reduced ODE's theta1 and theta1' (exact for the held
+torque), theta1's difference from it, the slip, MuJoCo's belt force
+``qfrc_constraint[theta2] / r2`` and the reduced model's.  Spec, each bound
+about twice the soft constraint's prediction (so a softer belt,
+``--set constraint_timeconst=0.01``, fails it): ``theta1_error`` (largest
+|theta1 - theta1_reduced|) <= 1e-5 rad (predicted 2.6e-6);
+``constraint_violation`` (largest |slip|) <= 2e-6 rad (predicted 1.04e-6, the
+steady slip: the slip's mode hardly overshoots); ``force_error`` (largest
+|F - F_reduced| / largest |F_reduced|) <= 0.03 (predicted ``2 R / (A + R)`` =
+0.0155, at the torque's reversal from M to -M).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+
+from analysis import OperatingPoint
+from labs.comparison import OpenLoop
+from labs.core import Lab, Output, Parameter, Reference, Requirement, Scenario, Signal, Spec
+from labs.physics import Physics
+from labs.trajectory import Trajectory
+
+__all__ = ["BeltDriveLab", "BeltDrivePhysics"]
+
+
+class BeltDrivePhysics(Physics):
+    """Named physical quantities of the belt drive."""
+
+    def wheel_angles(self) -> np.ndarray:
+        """theta1, theta2 (rad)."""
+        return self.named.data.qpos[["theta1", "theta2"]].copy()
+
+    def slip(self, ratio: float) -> float:
+        """theta2 - ratio theta1 (rad): the belt constraint's violation."""
+        q = self.wheel_angles()
+        return float(q[1] - ratio * q[0])
+
+
+class BeltDriveLab(Lab):
+    """Two wheels and a belt: MuJoCo's joint equality constraint against the reduced ODE (thesis 2.3)."""
+
+    name = "belt_drive"
+    title = "belt transmission: an index-2 DAE as a MuJoCo equality constraint vs the reduced ODE (thesis 2.3)"
+    mjcf = "belt_drive.xml"
+    physics_class = BeltDrivePhysics
+    parameters = (
+        Parameter("J1", 1e-3, "kg m^2", "small wheel's inertia about its axle", 1e-6, 10.0),
+        Parameter("J2", 5e-2, "kg m^2", "large wheel's inertia about its axle", 1e-6, 10.0),
+        Parameter("r1", 0.05, "m", "small wheel's radius", 1e-3, 1.0),
+        Parameter("r2", 0.15, "m", "large wheel's radius", 1e-3, 1.0),
+        Parameter("torque", 0.1, "N m", "torque M of the spin-up (then -M to brake)", -5.0, 5.0),
+        Parameter("constraint_timeconst", 2e-3, "s", "the belt constraint's solref time constant", 1e-4, 1.0),
+        Parameter("constraint_impedance", 0.999, "", "the belt constraint's solimp impedance d", 0.5, 0.9999),
+        Parameter("control_period", 0.01, "s", "sample time of the recorded signals (and the torque)", 1e-4, 0.1),
+        Parameter("timestep", 1e-3, "s", "physics time step", 1e-5, 0.01),
+    )
+    parameter_sets: ClassVar[dict[str, dict[str, float]]] = {"default": {}}
+    default_scenario = "spin-up"
+
+    @classmethod
+    def check_parameters(cls, params) -> None:
+        from analysis.errors import ReglabError
+
+        if params["constraint_timeconst"] < 2 * params["timestep"]:
+            raise ReglabError(
+                f"constraint_timeconst = {params['constraint_timeconst']:g} s is below 2 timestep = "
+                f"{2 * params['timestep']:g} s (MuJoCo would clamp it); use constraint_timeconst >= 2 timestep"
+            )
+
+    # ------------------------------------------------------------------ model
+    def edit_model(self, spec: mujoco.MjSpec) -> None:
+        p = self.params
+        spec.option.timestep = p["timestep"]
+        for body, J, r in (("wheel1", p["J1"], p["r1"]), ("wheel2", p["J2"], p["r2"])):
+            b = spec.body(body)
+            # The axle is y; the other two moments only matter for motion the hinge forbids.
+            b.inertia = [J / 2, J, J / 2]
+            spec.geom(f"rim{body[-1]}").size = [r, 0.008, 0.0]
+            spec.site(f"rim{body[-1]}").pos = [r, 0.0, 0.0]
+        d = p["r2"] + p["r1"] + 0.2
+        spec.body("wheel2").pos = [d, 0.0, 0.0]
+        spec.geom("belt_top").fromto = [0.0, -0.012, p["r1"], d, -0.012, p["r2"]]
+        spec.geom("belt_bottom").fromto = [0.0, -0.012, -p["r1"], d, -0.012, -p["r2"]]
+        belt = spec.equality("belt")
+        belt.data[:5] = [0.0, self.ratio, 0.0, 0.0, 0.0]
+        belt.solref = [p["constraint_timeconst"], 1.0]
+        d_imp = p["constraint_impedance"]
+        belt.solimp = [d_imp, d_imp, 0.001, 0.5, 2.0]
+
+    # ------------------------------------------------------------- physics
+    @property
+    def ratio(self) -> float:
+        """r1 / r2: theta2 = ratio theta1."""
+        return self.params["r1"] / self.params["r2"]
+
+    @property
+    def effective_inertia(self) -> float:
+        """Jeff = J1 + J2 (r1 / r2)^2, kg m^2: the reduced ODE is Jeff theta1'' = M."""
+        return self.params["J1"] + self.params["J2"] * self.ratio**2
+
+    def reduced_belt_force(self, torque: float) -> float:
+        """F = J2 r1 M / (r2^2 Jeff) (N) while the torque M (N m) acts."""
+        p = self.params
+        return p["J2"] * p["r1"] * torque / (p["r2"] ** 2 * self.effective_inertia)
+
+    def soft_constraint(self) -> dict[str, float]:
+        """The belt constraint as MuJoCo solves it: A, R, k, b and the slip dynamics (see the module docstring)."""
+        p = self.params
+        d, tc = p["constraint_impedance"], p["constraint_timeconst"]
+        A = 1 / p["J2"] + self.ratio**2 / p["J1"]
+        R = (1 - d) / d * (1 / p["J1"] + 1 / p["J2"])
+        # MuJoCo's reference acceleration is -b v' - d k' v with k' = 1 / (d tc)^2: the stiffness is d k'.
+        k, b = 1 / (d * tc**2), 2 / (d * tc)
+        return {"A": A, "R": R, "k": k, "b": b, "carried": A / (A + R)}
+
+    def steady_slip(self, torque: float) -> float:
+        """The slip a constant torque leaves, rad: ``R a0 / (A k)`` with ``a0 = -(r1/r2) M / J1``."""
+        c = self.soft_constraint()
+        return c["R"] * (-self.ratio * torque / self.params["J1"]) / (c["A"] * c["k"])
+
+    # ---------------------------------------------------------------- signals
+    def make_states(self) -> Sequence[Signal]:
+        return (
+            Signal("theta1", "rad", "small wheel's angle", limit=1e6),
+            Signal("theta2", "rad", "large wheel's angle", limit=1e6),
+            Signal("theta1_dot", "rad/s", "small wheel's angular velocity", limit=1e5),
+            Signal("theta2_dot", "rad/s", "large wheel's angular velocity", limit=1e5),
+        )
+
+    def make_inputs(self) -> Sequence[Signal]:
+        return (Signal("torque", "N m", "torque M on the small wheel"),)
+
+    def make_outputs(self) -> Sequence[Output]:
+        return (
+            Output("theta1", "rad", "small wheel's angle", sensor="theta1"),
+            Output("theta2", "rad", "large wheel's angle", sensor="theta2"),
+        )
+
+    def make_operating_points(self) -> Mapping[str, OperatingPoint]:
+        return {
+            "rest": OperatingPoint(
+                qpos=[0.0, 0.0], qvel=[0.0, 0.0], ctrl=[0.0], name="rest", description="both wheels at rest"
+            )
+        }
+
+    def analytic_linearization(self, at: str = "rest") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reduced ODE ``Jeff theta1'' = M`` as (A, B, C) on ``[theta1, theta1']`` (the same at every point)."""
+        return np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0 / self.effective_inertia]]), np.eye(2)[:1]
+
+    def derived_signals(self) -> Sequence[Signal]:
+        return (
+            Signal("theta1_reduced", "rad", "theta1 of the reduced ODE (J1 + J2 r1^2/r2^2) theta1'' = M"),
+            Signal("theta1_dot_reduced", "rad/s", "theta1' of the reduced ODE"),
+            Signal("theta1_error", "rad", "theta1 - theta1_reduced"),
+            Signal("slip", "rad", "theta2 - (r1/r2) theta1: the constraint's violation"),
+            Signal("belt_force", "N", "MuJoCo's constraint force on the large wheel / r2"),
+            Signal("belt_force_reduced", "N", "F of the reduced model"),
+        )
+
+    def compute_derived(self, trajectory: Trajectory, start: int, stop: int) -> np.ndarray:
+        h, J = trajectory.sample_time, self.effective_inertia
+        X = trajectory.values("state")[start:stop]
+        M = trajectory.values("input")[start:stop, 0]
+        if start == 0:
+            self._reduced = (float(X[0, 0]), float(X[0, 2]))
+            self._data = mujoco.MjData(self.model)
+        theta, omega = self._reduced
+        out = np.empty((stop - start, 6))
+        d, m, dof2 = self._data, self.model, self.model.jnt_dofadr[self.model.joint("theta2").id]
+        for i in range(stop - start):
+            out[i, 0], out[i, 1] = theta, omega
+            # Exact for the torque held over the sample.
+            theta += omega * h + M[i] * h * h / (2 * J)
+            omega += M[i] * h / J
+            d.qpos[:], d.qvel[:], d.ctrl[0] = X[i, :2], X[i, 2:], M[i]
+            mujoco.mj_forward(m, d)
+            out[i, 4] = d.qfrc_constraint[dof2] / self.params["r2"]
+        self._reduced = (theta, omega)
+        out[:, 2] = X[:, 0] - out[:, 0]
+        out[:, 3] = X[:, 1] - self.ratio * X[:, 0]
+        out[:, 5] = [self.reduced_belt_force(v) for v in M]
+        return out
+
+    # -------------------------------------------------------------- scenarios
+    def make_scenarios(self) -> Mapping[str, Scenario]:
+        M = self.params["torque"]
+        return {
+            "spin-up": Scenario(
+                name="spin-up",
+                description="torque M for 2 s, -M for 1 s, then coasting: MuJoCo's belt against the reduced ODE",
+                duration=4.0,
+                reference=Reference(()),
+                spec=Spec(
+                    (
+                        Requirement(
+                            "theta1_error",
+                            1e-5,
+                            "<=",
+                            "rad",
+                            "largest |theta1 - theta1_reduced|",
+                            "derived.theta1_error",
+                        ),
+                        Requirement(
+                            "constraint_violation",
+                            2e-6,
+                            "<=",
+                            "rad",
+                            "largest |theta2 - (r1/r2) theta1|",
+                            "derived.slip",
+                        ),
+                        Requirement(
+                            "force_error",
+                            0.03,
+                            "<=",
+                            "",
+                            "largest |F - F_reduced| / largest |F_reduced|",
+                            "derived.belt_force",
+                        ),
+                    )
+                ),
+                options={"torque": Reference((M,), ((2.0, (-M,)), (3.0, (0.0,))))},
+            ),
+        }
+
+    # -------------------------------------------------------------- control
+    def default_controller(self, scenario: Scenario) -> OpenLoop:
+        return OpenLoop(scenario.options["torque"], self.control_period)
+
+    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+        reduced = trajectory["derived.belt_force_reduced"]
+        scale = float(np.max(np.abs(reduced)))
+        force_error = float(np.max(np.abs(trajectory["derived.belt_force"] - reduced))) / scale if scale else math.nan
+        return {
+            "theta1_error": float(np.max(np.abs(trajectory["derived.theta1_error"]))),
+            "constraint_violation": float(np.max(np.abs(trajectory["derived.slip"]))),
+            "force_error": force_error,
+        }
+
+    def panels(self) -> list[tuple[str, list[str]]]:
+        return [
+            ("theta1: MuJoCo and the reduced ODE [rad]", ["state.theta1", "derived.theta1_reduced"]),
+            ("wheel speeds [rad/s]", ["state.theta1_dot", "derived.theta1_dot_reduced", "state.theta2_dot"]),
+            ("theta1 - reduced, and the slip [rad]", ["derived.theta1_error", "derived.slip"]),
+            ("belt force [N]", ["derived.belt_force", "derived.belt_force_reduced"]),
+            ("torque [N m]", ["input.torque"]),
+        ]

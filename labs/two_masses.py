@@ -1,0 +1,364 @@
+"""Modelling illustration (thesis 2.4, fig 2.4): two masses and a spring, an acausal connection, in MuJoCo.
+
+Two carts on rails joined by a spring (``assets/mjcf/two_masses.xml``); a
+force F pushes cart 1::
+
+    m1 x1'' = F - Ff,     m2 x2'' = Ff,     Ff = K (L - (x2 - x1))
+
+The thesis's point: in Modelica (and in MuJoCo, where the spring is a tendon
+whose force acts on both carts in the same step) the two masses affect each
+other *at the same instant*; a block-diagram tool that models each mass as its
+own causal block must break the loop with a one-step delay, so cart 1 is
+updated with cart 2's old position.  :func:`delayed_coupling` simulates that
+way and shows the price: action and reaction no longer cancel within a step,
+so momentum and energy drift, first order in the step.
+
+The analytic solution (eigenmodes)
+----------------------------------
+With the total mass ``M = m1 + m2``, the centre of mass ``p = (m1 x1 + m2 x2) / M``
+and the spring's stretch ``s = x2 - x1 - L``::
+
+    p'' = F / M                               (rigid-body mode: eigenvalue 0, twice)
+    s'' + w^2 s = -F / m1,   w^2 = K M / (m1 m2)   (oscillation: eigenvalues +-j w)
+    x1 = p - m2 (L + s) / M,   x2 = x1 + L + s
+
+Both are solved exactly over each control sample for the held force
+(:meth:`TwoMassesLab.analytic_step`), so the comparison has no integration
+error on the analytic side.
+
+Parameter set ``default`` (the thesis gives no numbers): m1 = 1 kg,
+m2 = 2 kg, K = 100 N/m, L = 0.5 m (w = 12.25 rad/s, period 0.513 s);
+RK4 at 1 ms.
+
+Scenario ``push`` (open loop)
+-----------------------------
+F = 10 N for 1 s, then nothing until 3 s (the carts coast, oscillating about
+their common centre of mass).  Spec: ``position_error`` (largest
+|x - x_analytic| of both carts) <= 1e-6 m (RK4's error is ~1e-9 m here; the
+bound leaves room for a coarser time step); ``energy_error`` (largest
+|E - W| over the largest E, E the kinetic plus spring energy, W the work done
+by F) <= 1e-6; ``frequency_error`` (relative error of the oscillation
+frequency measured from the stretch's zero crossings while coasting, against
+w) <= 1e-3 (linear interpolation of the crossings between 10 ms samples is
+good to ~1e-5).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+
+from analysis import OperatingPoint
+from analysis.errors import ReglabError
+from labs.comparison import OpenLoop
+from labs.core import Lab, Output, Parameter, Reference, Requirement, Scenario, Signal, Spec
+from labs.physics import Physics
+from labs.trajectory import Trajectory
+
+__all__ = ["DelayedCoupling", "TwoMassesLab", "TwoMassesPhysics", "delayed_coupling"]
+
+
+class TwoMassesPhysics(Physics):
+    """Named physical quantities of the two carts."""
+
+    def positions(self) -> np.ndarray:
+        """x1, x2 (m)."""
+        return self.named.data.qpos[["x1", "x2"]].copy()
+
+    def spring_force(self) -> float:
+        """Ff = K (L - (x2 - x1)) (N): pushes the carts apart when compressed."""
+        stretch = float(self.data.ten_length[0] - self.model.tendon_lengthspring[0][0])
+        return -float(self.model.tendon_stiffness[0]) * stretch
+
+
+class TwoMassesLab(Lab):
+    """Two carts and a spring, acausally connected: MuJoCo against the eigenmode solution (thesis 2.4)."""
+
+    name = "two_masses"
+    title = "two masses and a spring, acausally connected: MuJoCo vs the analytic eigenmodes (thesis 2.4)"
+    mjcf = "two_masses.xml"
+    physics_class = TwoMassesPhysics
+    parameters = (
+        Parameter("m1", 1.0, "kg", "mass of cart 1 (pushed)", 1e-3, 1e3),
+        Parameter("m2", 2.0, "kg", "mass of cart 2", 1e-3, 1e3),
+        Parameter("K", 100.0, "N/m", "spring stiffness", 1e-3, 1e6),
+        Parameter("L", 0.5, "m", "spring rest length", 0.05, 10.0),
+        Parameter("force", 10.0, "N", "push F on cart 1 during the first second", -100.0, 100.0),
+        Parameter("control_period", 0.01, "s", "sample time of the recorded signals (and the force)", 1e-4, 0.1),
+        Parameter("timestep", 1e-3, "s", "physics time step", 1e-5, 0.01),
+    )
+    parameter_sets: ClassVar[dict[str, dict[str, float]]] = {"default": {}}
+    default_scenario = "push"
+    #: When the push ends, s.
+    push_time: ClassVar[float] = 1.0
+
+    # ------------------------------------------------------------------ model
+    def edit_model(self, spec: mujoco.MjSpec) -> None:
+        p = self.params
+        spec.option.timestep = p["timestep"]
+        spec.body("cart1").mass = p["m1"]
+        spec.body("cart2").mass = p["m2"]
+        spec.body("cart2").pos = [p["L"], 0.0, 0.0]
+        spec.joint("x2").ref = p["L"]
+        spring = spec.tendon("spring")
+        # MuJoCo 4's tendon stiffness is a polynomial (k1, k2, k3); the linear spring is k1.
+        spring.stiffness = [p["K"], 0.0, 0.0]
+        spring.springlength = [p["L"], p["L"]]
+
+    # ---------------------------------------------------------------- physics
+    @property
+    def frequency(self) -> float:
+        """w = sqrt(K (m1 + m2) / (m1 m2)), rad/s."""
+        p = self.params
+        return math.sqrt(p["K"] * (p["m1"] + p["m2"]) / (p["m1"] * p["m2"]))
+
+    def to_modes(self, x: np.ndarray) -> np.ndarray:
+        """``[x1, x2, x1', x2']`` -> ``[p, s, p', s']`` (centre of mass, stretch, and their rates)."""
+        p = self.params
+        M = p["m1"] + p["m2"]
+        x1, x2, v1, v2 = x
+        return np.array(
+            [(p["m1"] * x1 + p["m2"] * x2) / M, x2 - x1 - p["L"], (p["m1"] * v1 + p["m2"] * v2) / M, v2 - v1]
+        )
+
+    def from_modes(self, z: np.ndarray) -> np.ndarray:
+        """The inverse of :meth:`to_modes`."""
+        p = self.params
+        M = p["m1"] + p["m2"]
+        c, s, cd, sd = z
+        x1 = c - p["m2"] * (p["L"] + s) / M
+        v1 = cd - p["m2"] * sd / M
+        return np.array([x1, x1 + p["L"] + s, v1, v1 + sd])
+
+    def analytic_step(self, z: np.ndarray, force: float, h: float) -> np.ndarray:
+        """The modes ``[p, s, p', s']`` after ``h`` s under the constant ``force`` (N): exact."""
+        p = self.params
+        M, w = p["m1"] + p["m2"], self.frequency
+        c, s, cd, sd = z
+        s_eq = -force / (p["m1"] * w * w)  # where the stretch oscillates about while the force acts
+        cos, sin = math.cos(w * h), math.sin(w * h)
+        return np.array(
+            [
+                c + cd * h + 0.5 * force / M * h * h,
+                s_eq + (s - s_eq) * cos + sd / w * sin,
+                cd + force / M * h,
+                -(s - s_eq) * w * sin + sd * cos,
+            ]
+        )
+
+    def energy(self, x: np.ndarray) -> np.ndarray:
+        """Kinetic plus spring energy (J) of states ``[x1, x2, x1', x2']`` (rows)."""
+        p = self.params
+        x = np.atleast_2d(x)
+        stretch = x[:, 1] - x[:, 0] - p["L"]
+        return 0.5 * p["m1"] * x[:, 2] ** 2 + 0.5 * p["m2"] * x[:, 3] ** 2 + 0.5 * p["K"] * stretch**2
+
+    # ---------------------------------------------------------------- signals
+    def make_states(self) -> Sequence[Signal]:
+        return (
+            Signal("x1", "m", "position of cart 1", limit=1e6),
+            Signal("x2", "m", "position of cart 2", limit=1e6),
+            Signal("x1_dot", "m/s", "velocity of cart 1", limit=1e5),
+            Signal("x2_dot", "m/s", "velocity of cart 2", limit=1e5),
+        )
+
+    def make_inputs(self) -> Sequence[Signal]:
+        return (Signal("force", "N", "push F on cart 1"),)
+
+    def make_outputs(self) -> Sequence[Output]:
+        return (
+            Output("x1", "m", "position of cart 1", sensor="x1"),
+            Output("x2", "m", "position of cart 2", sensor="x2"),
+        )
+
+    def make_operating_points(self) -> Mapping[str, OperatingPoint]:
+        L = self.params["L"]
+        return {
+            "rest": OperatingPoint(
+                qpos=[0.0, L], qvel=[0.0, 0.0], ctrl=[0.0], name="rest", description="at rest, spring relaxed"
+            )
+        }
+
+    def analytic_linearization(self, at: str = "rest") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C) on deviations of ``[x1, x2, x1', x2']`` from rest (x2 - L): linear, the same everywhere."""
+        p = self.params
+        k1, k2 = p["K"] / p["m1"], p["K"] / p["m2"]
+        A = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [-k1, k1, 0, 0], [k2, -k2, 0, 0]], dtype=float)
+        B = np.array([[0.0], [0.0], [1.0 / p["m1"]], [0.0]])
+        return A, B, np.eye(4)[:2]
+
+    def derived_signals(self) -> Sequence[Signal]:
+        return (
+            Signal("x1_analytic", "m", "cart 1, eigenmode solution"),
+            Signal("x2_analytic", "m", "cart 2, eigenmode solution"),
+            Signal("x1_error", "m", "x1 - x1_analytic"),
+            Signal("x2_error", "m", "x2 - x2_analytic"),
+            Signal("spring_force", "N", "Ff = K (L - (x2 - x1))"),
+            Signal("energy", "J", "kinetic plus spring energy"),
+            Signal("work", "J", "work done by F on cart 1"),
+        )
+
+    def compute_derived(self, trajectory: Trajectory, start: int, stop: int) -> np.ndarray:
+        h = trajectory.sample_time
+        X = trajectory.values("state")[start:stop]
+        F = trajectory.values("input")[start:stop, 0]
+        if start == 0:
+            self._modes, self._work = self.to_modes(X[0]), 0.0
+            self._previous = None
+        out = np.empty((stop - start, 7))
+        z, work = self._modes, self._work
+        for i in range(stop - start):
+            if self._previous is not None:
+                x1_before, force_before = self._previous
+                # The force is held over the sample: its work is F times cart 1's displacement, exactly.
+                work += force_before * (X[i, 0] - x1_before)
+            out[i, 0:2] = self.from_modes(z)[:2]
+            out[i, 6] = work
+            z = self.analytic_step(z, float(F[i]), h)
+            self._previous = (X[i, 0], float(F[i]))
+        self._modes, self._work = z, work
+        out[:, 2] = X[:, 0] - out[:, 0]
+        out[:, 3] = X[:, 1] - out[:, 1]
+        out[:, 4] = self.params["K"] * (self.params["L"] - (X[:, 1] - X[:, 0]))
+        out[:, 5] = self.energy(X)
+        return out
+
+    # -------------------------------------------------------------- scenarios
+    def make_scenarios(self) -> Mapping[str, Scenario]:
+        F = self.params["force"]
+        return {
+            "push": Scenario(
+                name="push",
+                description="push cart 1 for 1 s, then let both coast: MuJoCo against the eigenmode solution",
+                duration=3.0,
+                reference=Reference(()),
+                spec=Spec(
+                    (
+                        Requirement("position_error", 1e-6, "<=", "m", "largest |x - x_analytic|", "derived.x1_error"),
+                        Requirement("energy_error", 1e-6, "<=", "", "largest |E - W| / largest E", "derived.energy"),
+                        Requirement(
+                            "frequency_error", 1e-3, "<=", "", "coasting oscillation frequency vs w", "derived.x1_error"
+                        ),
+                    )
+                ),
+                options={"force": Reference((F,), ((self.push_time, (0.0,)),))},
+            ),
+        }
+
+    # -------------------------------------------------------------- control
+    def default_controller(self, scenario: Scenario) -> OpenLoop:
+        return OpenLoop(scenario.options["force"], self.control_period)
+
+    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+        errors = np.abs(np.column_stack([trajectory["derived.x1_error"], trajectory["derived.x2_error"]]))
+        energy, work = trajectory["derived.energy"], trajectory["derived.work"]
+        scale = float(np.max(energy))
+        return {
+            "position_error": float(np.max(errors)),
+            "energy_error": float(np.max(np.abs(energy - work)) / scale) if scale > 0 else math.nan,
+            "frequency_error": abs(self.measured_frequency(trajectory) / self.frequency - 1.0),
+        }
+
+    def measured_frequency(self, trajectory: Trajectory) -> float:
+        """The stretch's oscillation frequency while coasting (rad/s), from its zero crossings; NaN if too few."""
+        t = trajectory.time
+        coasting = t > self.push_time + 1e-9
+        s = trajectory["state.x2"][coasting] - trajectory["state.x1"][coasting] - self.params["L"]
+        tc = t[coasting]
+        k = np.flatnonzero(np.signbit(s[:-1]) != np.signbit(s[1:]))
+        if k.size < 3:
+            return math.nan
+        crossings = tc[k] - s[k] * (tc[k + 1] - tc[k]) / (s[k + 1] - s[k])
+        half_period = (crossings[-1] - crossings[0]) / (crossings.size - 1)
+        return math.pi / half_period
+
+    def panels(self) -> list[tuple[str, list[str]]]:
+        return [
+            (
+                "positions: MuJoCo and analytic [m]",
+                ["state.x1", "derived.x1_analytic", "state.x2", "derived.x2_analytic"],
+            ),
+            ("error against the analytic solution [m]", ["derived.x1_error", "derived.x2_error"]),
+            ("spring force [N] and push [N]", ["derived.spring_force", "input.force"]),
+            ("energy and work [J]", ["derived.energy", "derived.work"]),
+            ("velocities [m/s]", ["state.x1_dot", "state.x2_dot"]),
+        ]
+
+
+# -------------------------------------------------- the block-diagram way
+@dataclass(frozen=True)
+class DelayedCoupling:
+    """What :func:`delayed_coupling` measured at step ``h``: errors against the exact solution.
+
+    Attributes
+    ----------
+    position_error : float
+        Largest |x - x_analytic| of both carts, m.
+    momentum_error : float
+        Total momentum at the end minus the impulse F dt that went in, N s (exactly 0 for the true system).
+    energy_growth : float
+        Energy at the end over energy when the push ends (1 for the true system, which coasts freely).
+    """
+
+    h: float
+    time: np.ndarray
+    positions: np.ndarray
+    analytic: np.ndarray
+    position_error: float
+    momentum_error: float
+    energy_growth: float
+
+
+def delayed_coupling(lab: TwoMassesLab, h: float, duration: float = 3.0) -> DelayedCoupling:
+    """The two carts simulated as two causal blocks with the loop broken by a one-step delay (thesis 2.4).
+
+    Each cart is its own block, advanced exactly over the step ``h`` (s) for
+    the force it sees, held.  As the thesis describes a block-diagram tool
+    doing it, cart 1 is updated first with cart 2's position from the
+    *previous* step; cart 2 is then updated with cart 1's new position.  So
+    within a step the spring pushes cart 1 with one force and cart 2 with
+    another: action and reaction do not cancel, the total momentum changes
+    though no external force acts, and the delayed spring force feeds
+    energy into the oscillation.  Both errors are first order in ``h``.
+    MuJoCo has no such loop: the tendon's force acts on both carts in the
+    same step, and momentum is conserved to round-off.
+    """
+    if not (isinstance(h, int | float) and 1e-5 <= h <= 0.1):
+        raise ReglabError(f"h = {h!r} is not accepted; use a step in [1e-5, 0.1] s")
+    p = lab.params
+    m1, m2, K, L, F0 = p["m1"], p["m2"], p["K"], p["L"], p["force"]
+    n = round(duration / h) + 1
+    t = np.arange(n) * h
+    x1, v1, x2, v2 = 0.0, 0.0, L, 0.0
+    positions, analytic = np.empty((n, 2)), np.empty((n, 2))
+    z = lab.to_modes(np.array([x1, x2, v1, v2]))
+    impulse, energy_at_release = 0.0, None
+    for k in range(n):
+        positions[k] = x1, x2
+        analytic[k] = lab.from_modes(z)[:2]
+        force = F0 if t[k] < lab.push_time - 1e-12 else 0.0
+        if energy_at_release is None and force == 0.0:
+            energy_at_release = float(lab.energy(np.array([x1, x2, v1, v2]))[0])
+        if k == n - 1:
+            break
+        impulse += force * h
+        f1 = force - K * (L - (x2 - x1))  # cart 2's old position
+        x1, v1 = x1 + v1 * h + 0.5 * f1 / m1 * h * h, v1 + f1 / m1 * h
+        f2 = K * (L - (x2 - x1))  # cart 1's new position
+        x2, v2 = x2 + v2 * h + 0.5 * f2 / m2 * h * h, v2 + f2 / m2 * h
+        z = lab.analytic_step(z, force, h)
+    energy_end = float(lab.energy(np.array([x1, x2, v1, v2]))[0])
+    return DelayedCoupling(
+        h=float(h),
+        time=t,
+        positions=positions,
+        analytic=analytic,
+        position_error=float(np.max(np.abs(positions - analytic))),
+        momentum_error=float(m1 * v1 + m2 * v2 - impulse),
+        energy_growth=energy_end / energy_at_release if energy_at_release else math.nan,
+    )
