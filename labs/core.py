@@ -22,7 +22,7 @@ from __future__ import annotations
 import itertools
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -43,6 +43,7 @@ __all__ = [
     "Reference",
     "Requirement",
     "Scenario",
+    "ScenarioHooks",
     "Signal",
     "Spec",
     "SpecRow",
@@ -258,12 +259,30 @@ class Guide:
 
 
 @dataclass(frozen=True)
+class ScenarioHooks:
+    """What a scenario brings instead of the lab's own methods (each ``None``: the lab's).
+
+    For scenarios that are not the lab's control task, such as the
+    linear-vs-nonlinear comparison (:mod:`labs.comparison`), which any lab can
+    add to its scenarios without touching its methods.  Each callable takes the
+    lab first, then the lab method's arguments.
+    """
+
+    controller: Callable[..., Any] | None = None
+    metrics: Callable[..., dict[str, float]] | None = None
+    guides: Callable[..., list[Guide]] | None = None
+    record_final: Callable[..., None] | None = None
+    panels: Callable[..., list[tuple[str, list[str]]]] | None = None
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A run's set-up: initial state, reference, duration, disturbances, and its spec.
 
     ``initial_state`` maps state names to values; states not named start at
     the lab's default (its first operating point).  ``options`` are passed to
     the lab's default controller (for example, integral action on or off).
+    ``hooks`` replace lab methods for this scenario (:class:`ScenarioHooks`).
     """
 
     name: str
@@ -274,6 +293,7 @@ class Scenario:
     initial_state: Mapping[str, float] = field(default_factory=dict)
     disturbances: tuple[Disturbance, ...] = ()
     options: Mapping[str, Any] = field(default_factory=dict)
+    hooks: ScenarioHooks = field(default_factory=ScenarioHooks)
 
 
 def compiler_message(exc: Exception) -> str:
@@ -595,6 +615,27 @@ class Lab(ABC):
     @abstractmethod
     def default_controller(self, scenario: Scenario):
         """The controller ``reglab run`` uses when none is given."""
+
+    # What the runner and the recorder call: the scenario's hook when it has one, else the lab's method.
+    def controller_for(self, scenario: Scenario):
+        hook = scenario.hooks.controller
+        return hook(self, scenario) if hook else self.default_controller(scenario)
+
+    def metrics_for(self, trajectory, scenario: Scenario) -> dict[str, float]:
+        hook = scenario.hooks.metrics
+        return hook(self, trajectory, scenario) if hook else self.metrics(trajectory, scenario)
+
+    def guides_for(self, trajectory, scenario: Scenario) -> list[Guide]:
+        hook = scenario.hooks.guides
+        return hook(self, trajectory, scenario) if hook else self.guides(trajectory, scenario)
+
+    def record_final_for(self, rec, trajectory, scenario: Scenario) -> None:
+        hook = scenario.hooks.record_final
+        return hook(self, rec, trajectory, scenario) if hook else self.record_final(rec, trajectory, scenario)
+
+    def panels_for(self, scenario: Scenario) -> list[tuple[str, list[str]]]:
+        hook = scenario.hooks.panels
+        return hook(self, self.panels()) if hook else self.panels()
 
     @abstractmethod
     def metrics(self, trajectory, scenario: Scenario) -> dict[str, float]:

@@ -137,7 +137,7 @@ class Recorder:
     def _panel_contents(self, layout) -> list[tuple[str, list[str]]]:
         panels = []
         placed = set()
-        for title, cols in self.lab.panels():
+        for title, cols in self.lab.panels_for(self.scenario):
             cols = [c for c in cols if c in self.units]
             if cols:
                 panels.append((title, cols))
@@ -276,7 +276,7 @@ class Recorder:
                 f"{'yes' if row.passed else 'NO'} |"
             )
         self.rec.log("/spec", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
-        self.lab.record_final(self.rec, traj, self.scenario)
+        self.lab.record_final_for(self.rec, traj, self.scenario)
         self.rec.send_blueprint(self._blueprint(guides), make_active=True, make_default=True)
         self.close()
 

@@ -102,7 +102,7 @@ def load_controller_class(spec: str) -> type:
 def make_controller(lab: Lab, controller: Any, scenario: Scenario):
     """A controller instance from None (the lab's default), ``"FILE:CLASS"``, a class, or an instance."""
     if controller is None:
-        return lab.default_controller(scenario)
+        return lab.controller_for(scenario)
     if isinstance(controller, str):
         controller = load_controller_class(controller)
     if inspect.isclass(controller):
@@ -537,10 +537,10 @@ def run(
 
         recorder = Recorder(out, lab_obj, scen, _layout(lab_obj, ctrl), seed=seed)
     traj = simulate(lab_obj, scen, ctrl, seed=seed, duration=dur, recorder=recorder, progress=progress)
-    metrics = lab_obj.metrics(traj, scen)
+    metrics = lab_obj.metrics_for(traj, scen)
     rows = scen.spec.evaluate(metrics)
     if recorder is not None:
-        recorder.finish(traj, rows, lab_obj.guides(traj, scen))
+        recorder.finish(traj, rows, lab_obj.guides_for(traj, scen))
     return RunResult(
         lab=lab_obj.name,
         scenario=scen.name,

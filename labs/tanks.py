@@ -74,7 +74,15 @@ The physics steps with RK4 at 1 s (``timestep``): 1e-7 m accurate away from
 empty tanks, 2e-3 m at worst during a start from empty, where the outflow's
 square root has an infinite slope (``--set timestep=0.1``: 7e-5 m).
 
-Spec: ``static_error`` (largest |r - x| of x1, x2 over the last 60 s, in % of
+``linear-vs-nonlinear``
+    How far from x0 the linearization (3.12) holds (thesis chapter 4;
+    :mod:`labs.comparison`): all four levels start at ``(1 + a) x0`` with the
+    pumps held at u0, beside the linearized model from the same deviation.
+    The error is first order in a (the square root is not symmetric about
+    x0): 9e-4 at a = 0.01; the linear model stays within 10 % up to a = 1.49
+    (levels 2.5 x0), and at fig 3.13's r = 4 (a = 2.14) it is off by 13 %.
+
+Spec (the control scenarios): ``static_error`` (largest |r - x| of x1, x2 over the last 60 s, in % of
 r) <= 0.2 %; ``settling_time`` (both levels inside 2 % of r) <= 300 s;
 ``pump_margin`` (smallest distance of the final pump voltages from their
 limits) >= 0.05 V, i.e. the loop does not end saturated.
@@ -92,6 +100,7 @@ import rerun as rr
 
 from analysis import OperatingPoint, ReglabError, settling_time, solve_are
 from controllers import ObserverStateFeedback
+from labs.comparison import comparison_scenario
 from labs.core import Guide, Lab, Output, Parameter, Reference, Requirement, Scenario, Signal, Spec
 from labs.physics import Physics
 from labs.trajectory import Trajectory
@@ -351,6 +360,19 @@ class TanksLab(Lab):
                 spec,
                 empty,
                 options={"integral": True},
+            ),
+            # All four levels scaled by (1 + a) from x0, pumps held at u0, beside the linearization.
+            "linear-vs-nonlinear": comparison_scenario(
+                self,
+                operating_point="x0",
+                direction={f"x{i + 1}": float(self.x0[i]) for i in range(4)},
+                amplitude=1.0,
+                horizon=300.0,
+                compared=("x1", "x2", "x3", "x4"),
+                amplitudes=(0.01, 0.1, 0.5, 1.0, 2.14, 3.0),
+                unit="x0",
+                description="levels start at 2 x0, pumps held at u0, beside the linearization at x0; "
+                "linearization error against amplitude",
             ),
         }
 

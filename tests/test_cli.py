@@ -129,7 +129,10 @@ def test_student_controller_from_a_file(capsys, tmp_path):
 
 BAD_INPUT = [
     (["run", "pendulm"], "unknown lab 'pendulm'; use one of dc_motor, "),
-    (["run", "pendulum", "--scenario", "swing"], "unknown scenario 'swing' for lab pendulum; use one of balance"),
+    (
+        ["run", "pendulum", "--scenario", "swing"],
+        "unknown scenario 'swing' for lab pendulum; use one of balance, linear-vs-nonlinear",
+    ),
     (["run", "pendulum", "--params", "moon"], "unknown parameter set 'moon'"),
     (["run", "pendulum", "--set", "mass=2"], "unknown parameter 'mass'"),
     (["run", "pendulum", "--set", "m"], "malformed --set 'm': use NAME=VALUE"),

@@ -170,7 +170,7 @@ def test_controller_nan_midway_keeps_the_rows_before():
         ({"duration": -1.0}, "duration -1.0 s is not accepted"),
         ({"duration": 1e9}, "duration 1000000000.0 s is not accepted"),
         ({"duration": "long"}, "duration must be a number of seconds"),
-        ({"scenario": "swing"}, "unknown scenario 'swing' for lab pendulum; use one of balance"),
+        ({"scenario": "swing"}, "unknown scenario 'swing' for lab pendulum; use one of balance, linear-vs-nonlinear"),
         ({"params": "moon"}, "unknown parameter set 'moon' for lab pendulum; use one of thesis, physical"),
         ({"overrides": {"mass": 1}}, "unknown parameter 'mass' for lab pendulum; use one of m, H, J"),
         ({"overrides": {"m": "heavy"}}, r"parameter m = 'heavy' is not a number; use a number in \[1e-06, 10000\] kg"),

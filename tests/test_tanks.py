@@ -160,3 +160,13 @@ def test_levels_stay_physical_in_every_run(runs):
         assert np.all(np.isfinite(X)) and X.min() >= 0
         U = result.trajectory.values("input")
         assert U.min() >= 0 and U.max() <= result.params["pump_max"]
+
+
+def test_linear_vs_nonlinear_scenario():
+    # The linearization holds (10 %) up to levels about 2.5 x0; fig 3.13's r = 4 (a = 2.14) is beyond it.
+    result = labs.run("tanks", "linear-vs-nonlinear")
+    assert result.passed, result.table()
+    assert 1.0 < result.metrics["amplitude_limit"] < 2.14
+    errors = dict(result.design["error_vs_amplitude"])  # [[amplitude, error], ...]
+    assert errors[0.1] / errors[0.01] == pytest.approx(10.0, rel=0.1)  # first order in the amplitude
+    assert errors[2.14] > 0.1
