@@ -33,30 +33,9 @@ import numpy as np
 import scipy.integrate
 
 import labs
-from labs.tanks import TanksLab
+from labs.tanks import TanksLab, tank_dynamics
 
 T_END = 1000.0
-
-
-def tank_rhs(p):
-    a = np.array([p["a1"], p["a2"], p["a3"], p["a4"]])
-    A = np.array([p["A1"], p["A2"], p["A3"], p["A4"]])
-
-    def f(t, x, u, params=None):
-        q = a * np.sqrt(2 * p["g"] * np.maximum(x, 0))
-        return (
-            np.array(
-                [
-                    -q[0] + q[2] + p["gamma1"] * p["k1"] * u[0],
-                    -q[1] + q[3] + p["gamma2"] * p["k2"] * u[1],
-                    -q[2] + (1 - p["gamma2"]) * p["k2"] * u[1],
-                    -q[3] + (1 - p["gamma1"]) * p["k1"] * u[0],
-                ]
-            )
-            / A
-        )
-
-    return f
 
 
 def best_of(repeat, fn):
@@ -72,7 +51,7 @@ def open_loop(repeat: int) -> None:
     lab = TanksLab("thesis")
     p, u = lab.params, np.array([1.3, 0.8])
     x_start = 0.5 * lab.x0
-    f = tank_rhs(p)
+    f = tank_dynamics(p)
     t_eval = np.arange(1.0, T_END + 1.0)
     reference = scipy.integrate.solve_ivp(
         lambda t, x: f(t, x, u), (0, T_END), x_start, t_eval=t_eval, method="DOP853", rtol=1e-12, atol=1e-14
@@ -133,7 +112,7 @@ def closed_loop(repeat: int, start: str) -> None:
     traj = result.trajectory
     n = len(traj)
     noise = np.column_stack([traj["output.x1"] - traj["state.x1"], traj["output.x2"] - traj["state.x2"]])
-    f = tank_rhs(lab.params)
+    f = tank_dynamics(lab.params)
     plant = control.nlsys(f, None, inputs=2, outputs=4, states=4, name="tanks")
     ts = result.sample_time
     references = traj.values("reference")

@@ -105,7 +105,7 @@ from labs.core import Guide, Lab, Output, Parameter, Reference, Requirement, Sce
 from labs.physics import Physics
 from labs.trajectory import Trajectory
 
-__all__ = ["TanksLab", "TanksPhysics", "levels_for_pumps", "pumps_for_levels"]
+__all__ = ["TanksLab", "TanksPhysics", "levels_for_pumps", "pumps_for_levels", "tank_dynamics"]
 
 # Johansson's laboratory process, converted from his cm, s, V to SI: A_i 28 / 32 cm^2, a_i 0.071 / 0.057
 # cm^2, k_i in cm^3/(V s), tanks 20 cm tall.
@@ -125,6 +125,34 @@ _JOHANSSON = {
 }
 _AREAS = ("A1", "A2", "A3", "A4")
 _OUTLETS = ("a1", "a2", "a3", "a4")
+
+
+def tank_dynamics(params: Mapping[str, float]):
+    """(3.11) in Python, ``f(t, x, u) -> dx/dt``: the reference the C plugin is checked against.
+
+    The same clamp as the plugin's for empty tanks (the outflow of a level
+    below zero is zero), so a solver's trial step below zero stays finite.
+    """
+    p = params
+    a = np.array([p["a1"], p["a2"], p["a3"], p["a4"]])
+    A = np.array([p["A1"], p["A2"], p["A3"], p["A4"]])
+    g1, g2, k1, k2, g = p["gamma1"], p["gamma2"], p["k1"], p["k2"], p["g"]
+
+    def f(t, x, u, params=None):
+        q = a * np.sqrt(2 * g * np.maximum(x, 0))
+        return (
+            np.array(
+                [
+                    -q[0] + q[2] + g1 * k1 * u[0],
+                    -q[1] + q[3] + g2 * k2 * u[1],
+                    -q[2] + (1 - g2) * k2 * u[1],
+                    -q[3] + (1 - g1) * k1 * u[0],
+                ]
+            )
+            / A
+        )
+
+    return f
 
 
 def levels_for_pumps(params: Mapping[str, float], u1: float, u2: float) -> np.ndarray:

@@ -1,8 +1,10 @@
 // Shared helpers of reglab's plugins: version check, config parsing, control reading.
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "reglab_plugins.h"
 
@@ -79,6 +81,30 @@ mjtNum reglab_read_control(const mjModel* m, const mjData* d, int id) {
     u = u < range[0] ? range[0] : (u > range[1] ? range[1] : u);
   }
   return u;
+}
+
+int reglab_store_plugin_data(mjData* d, int instance, const void* config, size_t size, const char* plugin) {
+  void* stored = malloc(size);
+  if (!stored) {
+    mju_warning("%s: out of memory", plugin);
+    return -1;
+  }
+  memcpy(stored, config, size);
+  d->plugin_data[instance] = (uintptr_t)stored;
+  return 0;
+}
+
+void reglab_free_plugin_data(mjData* d, int instance) {
+  free((void*)d->plugin_data[instance]);
+  d->plugin_data[instance] = 0;
+}
+
+void reglab_copy_plugin_data(mjData* dest, const mjData* src, int instance, size_t size) {
+  void* copy = malloc(size);
+  if (copy) {
+    memcpy(copy, (const void*)src->plugin_data[instance], size);
+  }
+  dest->plugin_data[instance] = (uintptr_t)copy;
 }
 
 int reglab_instance_actuators(const mjModel* m, int instance, int* ids, int max) {

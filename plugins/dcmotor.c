@@ -9,10 +9,6 @@
 // actuator_force is K i; the transmission's gear maps it to the joint.
 
 #include <math.h>
-#include <stdint.h>
-#include <stdlib.h>
-#include <string.h>
-
 #include "reglab_plugins.h"
 
 #define PLUGIN_NAME "reglab.dcmotor"
@@ -54,27 +50,13 @@ static int dcmotor_init(const mjModel* m, mjData* d, int instance) {
     return -1;
   }
   motor.actadr = m->actuator_actadr[motor.actuator];
-  DcMotor* stored = (DcMotor*)malloc(sizeof(DcMotor));
-  if (!stored) {
-    mju_warning(PLUGIN_NAME ": out of memory");
-    return -1;
-  }
-  *stored = motor;
-  d->plugin_data[instance] = (uintptr_t)stored;
-  return 0;
+  return reglab_store_plugin_data(d, instance, &motor, sizeof(motor), PLUGIN_NAME);
 }
 
-static void dcmotor_destroy(mjData* d, int instance) {
-  free((DcMotor*)d->plugin_data[instance]);
-  d->plugin_data[instance] = 0;
-}
+static void dcmotor_destroy(mjData* d, int instance) { reglab_free_plugin_data(d, instance); }
 
 static void dcmotor_copy(mjData* dest, const mjModel* m, const mjData* src, int instance) {
-  DcMotor* copy = (DcMotor*)malloc(sizeof(DcMotor));
-  if (copy) {
-    memcpy(copy, (const DcMotor*)src->plugin_data[instance], sizeof(DcMotor));
-  }
-  dest->plugin_data[instance] = (uintptr_t)copy;
+  reglab_copy_plugin_data(dest, src, instance, sizeof(DcMotor));
 }
 
 static void dcmotor_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {}

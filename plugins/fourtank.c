@@ -18,10 +18,6 @@
 // body, so it moves nothing.
 
 #include <math.h>
-#include <stdint.h>
-#include <stdlib.h>
-#include <string.h>
-
 #include "reglab_plugins.h"
 
 #define PLUGIN_NAME "reglab.fourtank"
@@ -87,30 +83,17 @@ static int fourtank_init(const mjModel* m, mjData* d, int instance) {
   if (!reglab_version_ok(PLUGIN_NAME)) {
     return -1;
   }
-  FourTank* t = (FourTank*)malloc(sizeof(FourTank));
-  if (!t) {
-    mju_warning(PLUGIN_NAME ": out of memory");
+  FourTank t;
+  if (fourtank_configure(m, instance, &t)) {
     return -1;
   }
-  if (fourtank_configure(m, instance, t)) {
-    free(t);
-    return -1;
-  }
-  d->plugin_data[instance] = (uintptr_t)t;
-  return 0;
+  return reglab_store_plugin_data(d, instance, &t, sizeof(t), PLUGIN_NAME);
 }
 
-static void fourtank_destroy(mjData* d, int instance) {
-  free((FourTank*)d->plugin_data[instance]);
-  d->plugin_data[instance] = 0;
-}
+static void fourtank_destroy(mjData* d, int instance) { reglab_free_plugin_data(d, instance); }
 
 static void fourtank_copy(mjData* dest, const mjModel* m, const mjData* src, int instance) {
-  FourTank* copy = (FourTank*)malloc(sizeof(FourTank));
-  if (copy) {
-    memcpy(copy, (const FourTank*)src->plugin_data[instance], sizeof(FourTank));
-  }
-  dest->plugin_data[instance] = (uintptr_t)copy;
+  reglab_copy_plugin_data(dest, src, instance, sizeof(FourTank));
 }
 
 static void fourtank_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {}

@@ -9,6 +9,8 @@
 #ifndef REGLAB_PLUGINS_H_
 #define REGLAB_PLUGINS_H_
 
+#include <stddef.h>
+
 #include <mujoco/mujoco.h>
 
 // The MuJoCo version the library was compiled against (mjVERSION_HEADER, e.g.
@@ -35,6 +37,13 @@ mjtNum reglab_read_control(const mjModel* m, const mjData* d, int id);
 // The actuators driven by plugin `instance`, in declaration order: writes up
 // to `max` ids to `ids` and returns how many there are.
 int reglab_instance_actuators(const mjModel* m, int instance, int* ids, int max);
+
+// A plugin's configuration lives as a malloc'd copy in d->plugin_data[instance]:
+// store it (returns -1, after a warning, when out of memory), free it, and
+// duplicate it for a copied mjData (mj_copyData copies plugin_state, not plugin_data).
+int reglab_store_plugin_data(mjData* d, int instance, const void* config, size_t size, const char* plugin);
+void reglab_free_plugin_data(mjData* d, int instance);
+void reglab_copy_plugin_data(mjData* dest, const mjData* src, int instance, size_t size);
 
 void reglab_register_fourtank(void);
 void reglab_register_dcmotor(void);

@@ -19,31 +19,9 @@ import labs
 import labs.plugins
 from labs.core import compiler_message
 from labs.dc_motor import DCMotorLab
-from labs.tanks import TanksLab
+from labs.tanks import TanksLab, tank_dynamics
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def tank_rhs(p, u):
-    """(3.11) written out independently of the plugin, for scipy."""
-    a = np.array([p["a1"], p["a2"], p["a3"], p["a4"]])
-    A = np.array([p["A1"], p["A2"], p["A3"], p["A4"]])
-
-    def rhs(_, x):
-        q = a * np.sqrt(2 * p["g"] * np.maximum(x, 0))
-        return (
-            np.array(
-                [
-                    -q[0] + q[2] + p["gamma1"] * p["k1"] * u[0],
-                    -q[1] + q[3] + p["gamma2"] * p["k2"] * u[1],
-                    -q[2] + (1 - p["gamma2"]) * p["k2"] * u[1],
-                    -q[3] + (1 - p["gamma1"]) * p["k1"] * u[0],
-                ]
-            )
-            / A
-        )
-
-    return rhs
 
 
 def tank_data(lab, levels, pumps):
@@ -74,8 +52,9 @@ def test_fourtank_matches_the_ode_solved_by_scipy(params, dt, tolerance):
         mujoco.mj_step(lab.model, d)
         levels[k] = d.act
     t = np.arange(1, steps + 1) * lab.model.opt.timestep
+    f = tank_dynamics(lab.params)
     ref = scipy.integrate.solve_ivp(
-        tank_rhs(lab.params, u), (0, t[-1]), x_start, t_eval=t, rtol=1e-12, atol=1e-14 * lab.x0.max(), method="DOP853"
+        lambda t, x: f(t, x, u), (0, t[-1]), x_start, t_eval=t, rtol=1e-12, atol=1e-14 * lab.x0.max(), method="DOP853"
     )
     assert np.abs(levels - ref.y.T).max() < tolerance * lab.x0.max()
 
