@@ -149,19 +149,35 @@ class Recorder:
                 panels.append((group, cols))
         return panels
 
-    def _blueprint(self, guides: list[Guide]) -> rrb.Blueprint:
+    def _blueprint(self, guides: list[Guide], duration: float | None = None) -> rrb.Blueprint:
+        # The whole run on the time axis (rerun otherwise shows a window around the cursor).
+        axis = None
+        if duration is not None:
+            axis = rrb.TimeAxis(
+                view_range=rrb.TimeRange(
+                    start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+                    end=rrb.TimeRangeBoundary.absolute(seconds=duration),
+                )
+            )
         views = []
         for title, cols in self._panels:
             contents = [signal_entity(c) for c in cols]
             contents += [f"/signals/guide/{g.name}" for g in guides if g.signal in cols]
-            views.append(rrb.TimeSeriesView(name=title, origin="/signals", contents=contents))
-        views.extend(self.lab.extra_views())
-        series = rrb.Vertical(*views) if len(views) <= 6 else rrb.Grid(*views)
-        if self.model is None:
-            return rrb.Blueprint(series, collapse_panels=True)
+            views.append(rrb.TimeSeriesView(name=title, origin="/signals", contents=contents, axis_x=axis))
+        series = rrb.Vertical(*views, name="signals") if len(views) <= 6 else rrb.Grid(*views, name="signals")
+        extra = self.lab.extra_views()
+        if extra:
+            # Views on other timelines (a frequency response) get tabs of their own, not empty panels.
+            series = rrb.Tabs(series, *extra)
+        layout = series
+        if self.model is not None:
+            layout = rrb.Horizontal(rrb.Spatial3DView(name="scene", origin="/world"), series, column_shares=[1, 1])
+        # Seconds, not sample numbers, on the time axis.
         return rrb.Blueprint(
-            rrb.Horizontal(rrb.Spatial3DView(name="scene", origin="/world"), series, column_shares=[1, 1]),
-            collapse_panels=True,
+            layout,
+            rrb.TimePanel(timeline="sim_time", state="collapsed"),
+            rrb.BlueprintPanel(state="collapsed"),
+            rrb.SelectionPanel(state="collapsed"),
         )
 
     def _log_scene(self) -> None:
@@ -277,7 +293,9 @@ class Recorder:
             )
         self.rec.log("/spec", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
         self.lab.record_final_for(self.rec, traj, self.scenario)
-        self.rec.send_blueprint(self._blueprint(guides), make_active=True, make_default=True)
+        self.rec.send_blueprint(
+            self._blueprint(guides, float(traj.time[-1]) if len(traj) else None), make_active=True, make_default=True
+        )
         self.close()
 
     def close(self) -> None:

@@ -68,6 +68,9 @@
     <geom name="riser2" class="pipe" fromto="0.9 0 -0.24 0.9 0 2.5"/>
     <geom name="feed1_tank4" class="pipe" fromto="-0.9 0 2.5 0.4 0 2.5"/>
     <geom name="feed2_tank3" class="pipe" fromto="0.9 0 2.45 -0.4 0 2.45"/>
+    <!-- the valves split each pump's flow: gamma1 to tank 1, gamma2 to tank 2 -->
+    <geom name="feed1_tank1" class="pipe" fromto="-0.9 0 1.05 -0.4 0 1.05"/>
+    <geom name="feed2_tank2" class="pipe" fromto="0.9 0 1.05 0.4 0 1.05"/>
     <geom name="drain3" class="pipe" fromto="-0.4 0 1.4 -0.4 0 1.0"/>
     <geom name="drain4" class="pipe" fromto="0.4 0 1.4 0.4 0 1.0"/>
     <site name="pumps" pos="0 0 -0.3" size="0.02" group="3"/>
