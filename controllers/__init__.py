@@ -6,14 +6,18 @@
 from controllers.base import Controller, ControllerBase, as_jsonable
 from controllers.pid import PID
 from controllers.state_feedback import ObserverStateFeedback
+from controllers.swingup import EnergySwingUp, LinearStateFeedback, SwingUpSupervisor
 from controllers.task_space import JacobianTaskSpacePID, ThesisTaskSpacePID
 
 __all__ = [
     "PID",
     "Controller",
     "ControllerBase",
+    "EnergySwingUp",
     "JacobianTaskSpacePID",
+    "LinearStateFeedback",
     "ObserverStateFeedback",
+    "SwingUpSupervisor",
     "ThesisTaskSpacePID",
     "as_jsonable",
 ]

@@ -18,6 +18,7 @@ LABS: dict[str, str] = {
     "pendulum": "labs.pendulum:PendulumLab",  # Lab 3
     "tanks": "labs.tanks:TanksLab",  # Lab 4
     "fivebar": "labs.fivebar:FiveBarLab",  # Lab 5
+    "furuta": "labs.furuta:FurutaLab",  # Lab 6
     "belt_drive": "labs.belt_drive:BeltDriveLab",  # thesis 2.3: a belt transmission as a joint equality
     "two_masses": "labs.two_masses:TwoMassesLab",  # thesis 2.4: two masses and a spring, acausally
 }

@@ -1,0 +1,828 @@
+"""Lab 6: the rotary (Furuta) pendulum, energy swing-up and LQ balance (thesis 3.7).
+
+The plant (``assets/mjcf/furuta.xml``): rod 1 stands upright and turns about
+the vertical (hinge ``arm``); rod 2 is fixed to its top, point A, and points
+horizontally outwards; rod 3, the pendulum, is hinged at rod 2's outer end B
+and swings about rod 2's axis (hinge ``pendulum``).  The states are the
+thesis's: x1 the arm's angle, x2 the pendulum's angle from the UPWARD vertical
+(0 upright, pi hanging), x3 and x4 their rates; MuJoCo's ``qpos`` and
+``qvel`` are exactly these.  All four are measured, noise-free (the thesis's
+Multibody sensors are exact).
+
+Parameter sets
+--------------
+``thesis`` (3.19)
+    Density 7700 kg/m^3, square sections w = 0.002 m, L1 = L2 = L3 = 1 m, so
+    every rod has m = 7700 * 0.002^2 * 1 = 0.0308 kg (the thesis writes
+    ``m = w^2 L``, omitting the density: that would be 4e-6 kg).  The inertias
+    are those of solid boxes (the thesis builds the rods from Multibody
+    BoxBody): J2 = m2 (L2^2 + w^2) / 12 + m2 L2^2 / 4 about A, J3 =
+    m3 (L3^2 + w^2) / 12 across rod 3 about its centre, m w^2 / 6 about a rod's
+    own axis (rod 1 turns about its axis, so that is all it adds).  g = 9.81
+    m/s^2 (the thesis's inertial frame, 3.7).  No friction.  The input is the
+    torque on rod 1 (N m), limited to +-0.5 N m: the thesis states no limit;
+    0.5 N m is 3.3 times the pendulum's largest gravity torque m3 g L3 / 2 =
+    0.151 N m, the ratio of the QUBE-Servo 2's stall torque to its pendulum's
+    (0.05 / 0.0152).
+``qube-servo-2``
+    The Quanser QUBE-Servo 2 with its rotary pendulum module.  From Quanser's
+    published parameters (the QUBE-Servo 2 user manual's table and
+    ``qube2_rotpen_param.m``, reproduced in public repositories such as
+    github.com/weilunwc/rotary_pendulum): motor Rm = 8.4 ohm, kt = km = 0.042
+    N m/A, Lm = 1.16 mH, rotor inertia Jm = 4.0e-6 kg m^2, hub Jh = 0.6e-6
+    kg m^2 (the hub's 0.0106 kg has no other effect); arm 0.095 kg, Lr =
+    0.085 m, Jr = mr Lr^2 / 12 (Quanser's model uses it as the arm's inertia
+    about the pivot; reglab does too); pendulum 0.024 kg, Lp = 0.129 m,
+    Jp = mp Lp^2 / 12 about its centre.  Viscous damping Dr = 5e-4 and Dp =
+    2e-5 N m s/rad, the values "determined by experiment" in a public QUBE
+    Simulink initialization script; ``qube2_rotpen_param.m`` gives 1.5e-3 and
+    5e-4, but with Dp = 5e-4 the pendulum alone would have a damping ratio of
+    0.18 and lose half its amplitude within one swing, unlike the real one
+    (whose free swings Quanser's moment-of-inertia lab measures).  The
+    pendulum's inertia about its own axis is estimated for a solid aluminium
+    rod of its mass and length (radius 4.7 mm).  The input is the motor's
+    terminal voltage (V), within +-10 V.
+
+The QUBE's motor: ``reglab.dcmotor`` (or MuJoCo's native ``<dcmotor>``)
+-----------------------------------------------------------------------
+The ``qube-servo-2`` set turns the MJCF's ``drive`` actuator into a DC motor
+on the arm's hinge, ``L di/dt = V - R i - K w``, torque ``K i``, its armature
+current the lab's fifth state ``current`` (A, ``act[0]``): reglab's C plugin
+``reglab.dcmotor`` by default, MuJoCo 4's native ``<dcmotor>`` with
+``--set motor=native`` (the cross-check; both pass the spec with the same
+metrics to 3 digits).  The one place that builds it is
+:meth:`FurutaLab.drive_with_dc_motor`.  The electrical time constant Lm / Rm
+= 0.14 ms is why this set steps the physics at 0.1 ms (RK4 at 1 ms diverges
+in the current).  The balancing law is designed on the linearization with
+the current residualized (``di/dt = 0``: it settles well inside the 2 ms
+control period), see :meth:`FurutaLab.balance_model`.
+
+Controller (the default): :class:`controllers.swingup.SwingUpSupervisor`
+-----------------------------------------------------------------------
+* Swing-up: the thesis's bang-bang energy pumping at the input limit
+  (:class:`controllers.swingup.EnergySwingUp`) with its parameters
+  ``switchvalue``, ``energymultiplier``, ``upperElevel``, ``lowerElevel``
+  (fractions of Er = 2 m3 g l3 = m3 g L3, the pendulum upright at rest
+  measured from hanging at rest; the thesis gives no values) and
+  ``controllerswitchvalue`` (rad).  Taken literally, 3.7.1 does not swing
+  either set up (a test runs it); what reglab does instead, and why, is in
+  that module's docstring.  ``swingup_energy`` picks the energy it pumps:
+  ``available`` for the frictionless thesis arm, the pendulum's own for the
+  QUBE, whose motor and bearing slow the arm within half a swing.
+* Balance: discrete LQ state feedback (the sampled continuous cost,
+  :func:`analysis.sampled_lq`) designed from MuJoCo's own linearization at
+  the upright, weights ``q_*``.  The arm's weights are small: a swing-up
+  leaves the arm turning, and a catch must not ask for more than the limit to
+  stop it at once.
+* Supervisor: balance when |x2| < controllerswitchvalue and the LQ command
+  there is within the input limit (so the linear law starts unsaturated);
+  swing-up again when |x2| exceeds ``fall_angle``.  At each catch the arm's
+  reference is where the arm is.
+
+The thesis's 2D model (3.20)-(3.21), finished
+---------------------------------------------
+The text breaks off before its linearization.  Around x2 = 0, x2' = 0, u = 0
+(with x1, x1' free, as it says), with p'' = L2 x1'' and l = L3 / 2:
+N = m3 g to first order, F = m3 L2 x1'' + m3 l x2'', and
+
+    (J2 + m3 L2^2) x1'' + m3 L2 l x2''       = u
+    m3 L2 l x1''       + (J3 + m3 l^2) x2''  = m3 g l x2
+
+that is ``M q'' = K q + e1 u``, so ``A = [[0, I], [M^-1 K, 0]]``,
+``B = [0; M^-1 e1]`` (:meth:`FurutaLab.thesis_linear_model`).  Against MuJoCo's
+linearization of the 3D model it misses inertia about the vertical: rod 1's
+(the input acts on rod 1; the 2D model has only rod 2, which is the same
+thing only if rod 1 has no inertia), rod 3's about its own axis (upright, rod
+3 turns about its axis with the arm), and the sections' w^2 terms in J2 and
+J3.  For the thesis's 2 mm rods that shifts A and B by 4e-6 and 5e-6
+(relative); with the three added back the analytic model and MuJoCo agree to
+2e-12 (``tests/test_furuta.py``).  The thesis's remark that x1' need not be
+zero is wrong: with the arm turning at w0 the centrifugal term adds
+(J_B - J3_axis) w0^2 to the pendulum's stiffness m3 g l, doubling it at
+w0 = 3.8 rad/s under ``thesis`` (MuJoCo's linearizations at 1 and 3 rad/s
+agree with that term to 2e-12).
+
+Energies (3.18), from the model state
+--------------------------------------
+The derived signals are the thesis's energies from MuJoCo's state (its body
+velocities and positions): ``T1 = J1 w1^2 / 2`` (rod 1: the thesis sets it to
+zero, which its 2 mm rod makes true to 1e-6; the QUBE's rotor and hub are 2 %
+of the inertia about the vertical), ``T2 = J_A w2^2 / 2``, ``T3 = m3 vG3^2 / 2 + ...``,
+``V3 = m3 g yG3`` with yG3 measured from rod 3's centre hanging (V3 is zero
+hanging and Er upright), and ``E = T1 + T2 + T3 + V3``.  In (3.18d),
+``m3 L3^2 w3^2 / 24`` is right only with w3 the part of rod 3's angular
+velocity across the rod: the arm's turning also spins rod 3 about its own
+axis (x3 cos x2), where a slender rod has no inertia.  reglab uses
+``J3 |w3 across|^2 / 2 + J3_axis (w3 . axis)^2 / 2``; E then equals MuJoCo's
+own energy to round-off, and reading w3 as the whole angular velocity would
+add ``(J3 - J3_axis) x3^2 cos^2 x2 / 2`` (both checked in the tests).  Also derived:
+H, the angular momentum about the vertical, ``E_available = E - H^2 / (2 J0)``
+and ``E_pendulum = J_B x4^2 / 2 + V3``, the two energies the swing-up can use.
+
+Scenarios and their spec (reglab's choice)
+------------------------------------------
+``swingup``
+    Hanging at rest to upright.  Spec: ``capture_time``, the last switch to
+    balance (the supervisor stays there to the end), within five periods of
+    the hanging pendulum's small swings about B (8.2 s under ``thesis``,
+    2.9 s under ``qube-servo-2``), so a swing-up that needs many more swings
+    fails.  Measured: 2.5 s and 1.0 s; at most 2.9 s over 81 variations of
+    the thesis set (pendulum mass +-20 %, arm inertia -22 % to +27 %, input limit 0.3 to
+    0.8 N m, controllerswitchvalue 0.1 to 0.3 rad) and at most 1.5 s over 18
+    of the QUBE's (pendulum mass +-17 %, arm inertia -30 % to +40 %, arm
+    damping up to Quanser's 1.5e-3); with ten times the QUBE's pendulum
+    damping, 8 of those 18 fail.  Then ``upright_hold``, the final stretch with
+    |x2| < 3 degrees, at least 5 s (the run lasts 7.5 s past the capture
+    bound); ``peak_command``, the largest |commanded input| (before the
+    actuator's clamp; the bang-bang swing-up commands exactly the limit),
+    within the limit.
+``balance``
+    Start 0.05 rad from upright at rest, push the pendulum with a torque
+    pulse on its hinge at t = 1 s for 0.1 s (``push``: it tips the pendulum
+    about 5 degrees under ``thesis``, 12 under ``qube-servo-2``), keep it up.
+    Spec: caught at once (``capture_time`` <= 0.1 s), no fall (``falls`` = 0),
+    ``upright_hold`` at least 5 s, ``peak_command`` within the limit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import ClassVar
+
+import control
+import mujoco
+import numpy as np
+
+from analysis import OperatingPoint, lq, sampled_lq
+from analysis.errors import ReglabError
+from controllers.swingup import (
+    BALANCE,
+    EnergySwingUp,
+    LinearStateFeedback,
+    RotaryPendulumEnergy,
+    SwingUpSupervisor,
+    wrap_angle,
+)
+from labs.comparison import comparison_scenario
+from labs.core import (
+    Disturbance,
+    Guide,
+    Lab,
+    Output,
+    Parameter,
+    Reference,
+    Requirement,
+    Scenario,
+    Signal,
+    Spec,
+)
+from labs.physics import Physics
+from labs.trajectory import Trajectory
+
+__all__ = ["FurutaLab", "FurutaPhysics"]
+
+#: The thesis's rods (3.19): steel density (kg/m^3), square section (m), lengths (m).
+RHO, WIDTH, LENGTH = 7700.0, 0.002, 1.0
+ROD_MASS = RHO * WIDTH**2 * LENGTH  # kg, 0.0308 (the thesis omits RHO)
+#: Solid-box inertias (kg m^2): across a rod about its centre, and about its own axis.
+ROD_ACROSS = ROD_MASS * (LENGTH**2 + WIDTH**2) / 12.0
+ROD_AXIAL = ROD_MASS * 2.0 * WIDTH**2 / 12.0
+
+#: QUBE-Servo 2 (Quanser's parameter files): motor, hub, rotary arm, pendulum.
+QUBE_RM, QUBE_KM, QUBE_LM, QUBE_JM = 8.4, 0.042, 1.16e-3, 4.0e-6
+QUBE_HUB_MASS, QUBE_JH = 0.0106, 0.6e-6
+QUBE_MR, QUBE_LR, QUBE_MP, QUBE_LP = 0.095, 0.085, 0.024, 0.129
+QUBE_DR, QUBE_DP = 5e-4, 2e-5
+#: Radius of a solid aluminium (2700 kg/m^3) rod of the pendulum's mass and length, m (about 4.7 mm).
+QUBE_PENDULUM_RADIUS = math.sqrt(QUBE_MP / (2700.0 * math.pi * QUBE_LP))
+
+UPRIGHT_BAND = math.radians(3.0)  # rad: the spec's |x2| bound
+HOLD = 5.0  # s: how long the spec wants |x2| under the band
+
+
+class FurutaPhysics(Physics):
+    """Named physical quantities of the Furuta pendulum model."""
+
+    def arm_angle(self) -> float:
+        """x1, rad."""
+        return float(self.named.data.qpos["arm"][0])
+
+    def pendulum_angle(self) -> float:
+        """x2, from the upward vertical, rad (not wrapped)."""
+        return float(self.named.data.qpos["pendulum"][0])
+
+    def pivot_position(self) -> np.ndarray:
+        """World position of B, rod 3's hinge, m."""
+        return self.named.data.site_xpos["B"].copy()
+
+    def pendulum_centre(self) -> np.ndarray:
+        """World position of G3, rod 3's centre of mass, m."""
+        return self.named.data.site_xpos["G3"].copy()
+
+    def tip_position(self) -> np.ndarray:
+        """World position of C, rod 3's free end, m."""
+        return self.named.data.site_xpos["C"].copy()
+
+
+class FurutaLab(Lab):
+    """Rotary (Furuta) pendulum: energy swing-up, supervisor, LQ balance (thesis Lab 6)."""
+
+    name = "furuta"
+    title = "rotary (Furuta) pendulum: energy swing-up and LQ balance (thesis 3.7)"
+    mjcf = "furuta.xml"
+    physics_class = FurutaPhysics
+    parameters = (
+        Parameter("arm_mass", ROD_MASS, "kg", "rod 2 (the arm), m2", 1e-6, 1e3),
+        Parameter("arm_length", LENGTH, "m", "rod 2, A to B, L2", 1e-3, 10.0),
+        Parameter(
+            "arm_inertia",
+            ROD_ACROSS + ROD_MASS * LENGTH**2 / 4,
+            "kg m^2",
+            "rod 2 about A, vertical axis, J2",
+            1e-12,
+            1e3,
+        ),
+        Parameter("pendulum_mass", ROD_MASS, "kg", "rod 3 (the pendulum), m3", 1e-6, 1e3),
+        Parameter("pendulum_length", LENGTH, "m", "rod 3, B to its tip, L3 (centre of mass at L3/2)", 1e-3, 10.0),
+        Parameter("pendulum_inertia", ROD_ACROSS, "kg m^2", "rod 3 about its centre, across the rod, J3", 1e-12, 1e3),
+        Parameter("pendulum_axial_inertia", ROD_AXIAL, "kg m^2", "rod 3 about its own axis", 0.0, 1e3),
+        Parameter(
+            "column_inertia",
+            ROD_AXIAL,
+            "kg m^2",
+            "what turns with the arm about the vertical: rod 1 / motor rotor and hub",
+            0.0,
+            1e3,
+        ),
+        Parameter(
+            "column_mass", ROD_MASS, "kg", "rod 1 (no effect on the motion: it turns about its own axis)", 1e-6, 1e3
+        ),
+        Parameter("column_height", LENGTH, "m", "height of A above the base (no effect on the motion)", 1e-3, 10.0),
+        Parameter("arm_damping", 0.0, "N m s/rad", "viscous friction of the arm's bearing", 0.0, 1e3),
+        Parameter("pendulum_damping", 0.0, "N m s/rad", "viscous friction of the pendulum's hinge", 0.0, 1e3),
+        Parameter("g", 9.81, "m/s^2", "gravitational acceleration", 0.1, 100.0),
+        Parameter(
+            "drive",
+            "torque",
+            "",
+            "the input: a torque on rod 1, or a DC motor's voltage",
+            choices=("torque", "dcmotor"),
+        ),
+        Parameter("input_limit", 0.5, "N m or V", "the input's range +-input_limit (torque or voltage)", 1e-6, 1e4),
+        Parameter(
+            "motor",
+            "plugin",
+            "",
+            "with drive = dcmotor: reglab's C plugin reglab.dcmotor or MuJoCo's native <dcmotor>",
+            choices=("plugin", "native"),
+        ),
+        Parameter("motor_resistance", QUBE_RM, "ohm", "DC motor terminal resistance Rm", 1e-6, 1e6),
+        Parameter("motor_constant", QUBE_KM, "N m/A", "DC motor torque and back-emf constant kt = km", 1e-6, 1e3),
+        Parameter("motor_inductance", QUBE_LM, "H", "DC motor winding inductance Lm", 1e-9, 1e3),
+        Parameter("timestep", 0.001, "s", "physics time step", 1e-6, 0.01),
+        Parameter("control_period", 0.005, "s", "controller sample time", 1e-4, 0.1),
+        Parameter("switchvalue", 0.1, "Er", "first energy level of the swing-up, a fraction of Er", 1e-4, 10.0),
+        Parameter("energymultiplier", 2.0, "1", "growth of the level at each reversal", 1.0, 100.0),
+        Parameter("upperElevel", 1.02, "Er", "energy guard: input off at this energy (fraction of Er)", 1e-3, 100.0),
+        Parameter(
+            "lowerElevel", 1.0, "Er", "energy guard: input back on below this energy (fraction of Er)", 0.0, 100.0
+        ),
+        Parameter(
+            "swingup_energy",
+            "available",
+            "",
+            "the swing-up's energy: 'available' (free arm) or 'pendulum' (its own, for an arm friction stops)",
+            choices=("available", "pendulum"),
+        ),
+        Parameter(
+            "controllerswitchvalue", 0.2, "rad", "|x2| below which the supervisor switches to balance", 1e-3, 1.5
+        ),
+        Parameter("fall_angle", 0.6, "rad", "|x2| above which the supervisor falls back to swing-up", 1e-3, math.pi),
+        Parameter("q_arm", 0.1, "1/rad^2", "LQ weight on x1", 0.0, 1e9),
+        Parameter("q_pendulum", 100.0, "1/rad^2", "LQ weight on x2", 1e-9, 1e9),
+        Parameter("q_arm_rate", 0.01, "s^2/rad^2", "LQ weight on x3", 0.0, 1e9),
+        Parameter("q_pendulum_rate", 1.0, "s^2/rad^2", "LQ weight on x4", 0.0, 1e9),
+        Parameter("q_input", 100.0, "1/(input unit)^2", "LQ weight on the input", 1e-12, 1e12),
+        Parameter("push", 0.12, "N m", "balance scenario: torque pulse on the pendulum's hinge (0.1 s)", -1e3, 1e3),
+    )
+    parameter_sets: ClassVar[dict[str, dict[str, float | str]]] = {
+        "thesis": {},
+        "qube-servo-2": {
+            "arm_mass": QUBE_MR,
+            "arm_length": QUBE_LR,
+            "arm_inertia": QUBE_MR * QUBE_LR**2 / 12,
+            "pendulum_mass": QUBE_MP,
+            "pendulum_length": QUBE_LP,
+            "pendulum_inertia": QUBE_MP * QUBE_LP**2 / 12,
+            "pendulum_axial_inertia": QUBE_MP * QUBE_PENDULUM_RADIUS**2 / 2,
+            "column_inertia": QUBE_JM + QUBE_JH,
+            "column_mass": QUBE_HUB_MASS,
+            "column_height": 0.12,
+            "arm_damping": QUBE_DR,
+            "pendulum_damping": QUBE_DP,
+            "drive": "dcmotor",
+            "swingup_energy": "pendulum",
+            "upperElevel": 1.1,
+            "input_limit": 10.0,
+            "timestep": 1e-4,
+            "control_period": 0.002,
+            "q_arm": 1.0,
+            "q_arm_rate": 0.1,
+            "q_input": 1.0,
+            "push": 0.008,
+        },
+    }
+    default_parameter_set = "thesis"
+    default_scenario = "swingup"
+
+    @classmethod
+    def check_parameters(cls, params) -> None:
+        if not params["lowerElevel"] < params["upperElevel"]:
+            raise ReglabError(
+                f"lowerElevel = {params['lowerElevel']:g} must be below upperElevel = {params['upperElevel']:g} "
+                "(the guard waits for the energy to fall from upper to lower)"
+            )
+        if not params["controllerswitchvalue"] < params["fall_angle"]:
+            raise ReglabError(
+                f"controllerswitchvalue = {params['controllerswitchvalue']:g} rad must be below "
+                f"fall_angle = {params['fall_angle']:g} rad (the supervisor's hysteresis)"
+            )
+        if params["pendulum_axial_inertia"] > 2 * params["pendulum_inertia"]:
+            raise ReglabError(
+                f"pendulum_axial_inertia = {params['pendulum_axial_inertia']:g} kg m^2 exceeds twice "
+                f"pendulum_inertia = {params['pendulum_inertia']:g} kg m^2, which no rigid body has; "
+                "use at most 2 * pendulum_inertia"
+            )
+        ratio = params["control_period"] / params["timestep"]
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ReglabError(
+                f"control_period = {params['control_period']:g} s must be a whole multiple of "
+                f"timestep = {params['timestep']:g} s"
+            )
+
+    # ------------------------------------------------------------------ model
+    def edit_model(self, spec: mujoco.MjSpec) -> None:
+        p = self.params
+        H, L2, L3 = p["column_height"], p["arm_length"], p["pendulum_length"]
+        spec.option.gravity = [0.0, 0.0, -p["g"]]
+        spec.option.timestep = p["timestep"]
+
+        # Rod 1 turns about its own axis: only its inertia about z acts.
+        rod1 = spec.body("rod1")
+        rod1.mass = p["column_mass"]
+        rod1.ipos = [0.0, 0.0, H / 2]
+        across = max(p["column_mass"] * H**2 / 12, p["column_inertia"], 1e-12)
+        rod1.inertia = [across, across, max(p["column_inertia"], 1e-15)]
+
+        # Rod 2 turns about the vertical through the fixed point A: its inertia about A is all that acts.
+        rod2 = spec.body("rod2")
+        rod2.pos = [0.0, 0.0, H]
+        rod2.mass = p["arm_mass"]
+        rod2.ipos = [0.0, 0.0, 0.0]
+        # (About its own axis it never turns: any small value will do.)
+        rod2.inertia = [1e-6 * p["arm_inertia"], p["arm_inertia"], p["arm_inertia"]]
+
+        rod3 = spec.body("rod3")
+        rod3.pos = [L2, 0.0, 0.0]
+        rod3.mass = p["pendulum_mass"]
+        rod3.ipos = [0.0, 0.0, L3 / 2]
+        rod3.inertia = [p["pendulum_inertia"], p["pendulum_inertia"], max(p["pendulum_axial_inertia"], 1e-15)]
+        for name, z in (("B", 0.0), ("G3", L3 / 2), ("C", L3)):
+            spec.site(name).pos = [0.0, 0.0, z]
+
+        spec.joint("arm").damping = [p["arm_damping"], 0.0, 0.0]
+        spec.joint("pendulum").damping = [p["pendulum_damping"], 0.0, 0.0]
+
+        # Geoms are drawn to scale with the apparatus (visual only).
+        scale = max(H, L2, L3)
+        spec.geom("rod1").size = [0.015 * scale, 0.015 * scale, H / 2]
+        spec.geom("rod1").pos = [0.0, 0.0, H / 2]
+        spec.geom("rod2").size = [L2 / 2, 0.012 * scale, 0.012 * scale]
+        spec.geom("rod2").pos = [L2 / 2, 0.0, 0.0]
+        spec.geom("rod3").size = [0.01 * scale, 0.01 * scale, L3 / 2]
+        spec.geom("rod3").pos = [0.0, 0.0, L3 / 2]
+        spec.geom("base").size = [0.12 * scale, 0.02 * scale, 0.0]
+        spec.geom("floor").size = [2.5 * scale, 2.5 * scale, 0.1]
+        spec.geom("floor").pos = [0.0, 0.0, -0.02 * scale]
+
+        drive = spec.actuator("drive")
+        if p["drive"] == "dcmotor":
+            self.drive_with_dc_motor(spec)
+        drive.ctrlrange = [-p["input_limit"], p["input_limit"]]
+
+    def drive_with_dc_motor(self, spec: mujoco.MjSpec) -> None:
+        """Make ``drive`` a DC motor on the arm's hinge, input its terminal voltage (V).
+
+        ``motor = plugin``: reglab's engine plugin ``reglab.dcmotor`` (an
+        explicit instance; its armature current is ``act[0]``).  ``motor =
+        native``: MuJoCo 4's ``<dcmotor>`` with the same R, K and L (current in
+        ``act[0]`` too).  Both are the ODE ``L di/dt = V - R i - K w``, torque
+        ``K i``; they differ in how a step integrates it (see
+        :meth:`balance_model`).
+        """
+        p = self.params
+        km, R, L = p["motor_constant"], p["motor_resistance"], p["motor_inductance"]
+        drive = spec.actuator("drive")
+        if p["motor"] == "native":
+            drive.set_to_dcmotor(motorconst=[km, km], resistance=R, inductance=[L, 0.0])
+            return
+        spec.activate_plugin("reglab.dcmotor")
+        # An explicit instance: setting .config on an actuator's implicit plugin
+        # crashes MuJoCo 4.0.1's bindings (segfault) when the MJCF gave none.
+        motor = spec.add_plugin(name="drive_motor", plugin_name="reglab.dcmotor", active=True)
+        motor.config = {"resistance": repr(R), "inductance": repr(L), "motorconst": repr(km)}
+        drive.plugin = motor
+        drive.actdim = 1
+
+    @property
+    def plugins(self) -> bool:
+        """Whether the model needs reglab's C plugins (the QUBE's motor as ``reglab.dcmotor``)."""
+        return self.params["drive"] == "dcmotor" and self.params["motor"] == "plugin"
+
+    # ---------------------------------------------------------------- signals
+    def make_states(self) -> Sequence[Signal]:
+        states = [
+            Signal("x1", "rad", "arm angle (rod 2)", limit=1e4),
+            Signal("x2", "rad", "pendulum angle from the upward vertical (rod 3)", limit=1e4),
+            Signal("x3", "rad/s", "arm rate", limit=1e3),
+            Signal("x4", "rad/s", "pendulum rate", limit=1e3),
+        ]
+        if self.model.na:
+            states.append(Signal("current", "A", "DC motor armature current", limit=1e3))
+        return states
+
+    def make_inputs(self) -> Sequence[Signal]:
+        if self.params["drive"] == "dcmotor":
+            return (Signal("drive", "V", "DC motor terminal voltage"),)
+        return (Signal("drive", "N m", "torque on rod 1 about the vertical"),)
+
+    def make_outputs(self) -> Sequence[Output]:
+        return tuple(Output(s.name, s.unit, f"measured {s.description}", sensor=s.name) for s in self.make_states()[:4])
+
+    def make_operating_points(self) -> Mapping[str, OperatingPoint]:
+        na = self.model.na
+        return {
+            "upright": OperatingPoint(
+                qpos=[0.0, 0.0],
+                qvel=[0.0, 0.0],
+                act=[0.0] * na if na else None,
+                ctrl=[0.0],
+                name="upright",
+                description="pendulum balanced upright, everything at rest (unstable equilibrium)",
+            ),
+            "hanging": OperatingPoint(
+                qpos=[0.0, math.pi],
+                qvel=[0.0, 0.0],
+                act=[0.0] * na if na else None,
+                ctrl=[0.0],
+                name="hanging",
+                description="pendulum hanging down at rest (stable equilibrium)",
+            ),
+        }
+
+    # ------------------------------------------------------------- the physics
+    @property
+    def pendulum_mgl(self) -> float:
+        """m3 g l3, N m: the pendulum's largest gravity torque about B."""
+        p = self.params
+        return p["pendulum_mass"] * p["g"] * p["pendulum_length"] / 2
+
+    @property
+    def pendulum_pivot_inertia(self) -> float:
+        """J_B = J3 + m3 l3^2, kg m^2: the pendulum's inertia about its hinge."""
+        p = self.params
+        return p["pendulum_inertia"] + p["pendulum_mass"] * (p["pendulum_length"] / 2) ** 2
+
+    @property
+    def reference_energy(self) -> float:
+        """Er = 2 m3 g l3, J: the pendulum upright at rest, measured from hanging at rest."""
+        return 2.0 * self.pendulum_mgl
+
+    def thesis_linear_model(self) -> control.StateSpace:
+        """The thesis's 2D model (3.20)-(3.21) linearized at the upright (see the module docstring).
+
+        States x1..x4, input the torque on rod 2 (N m), outputs the four states.
+        Uses the thesis's slender-rod inertias J2 = m2 L2^2 / 3, J3 = m3 L3^2 / 12
+        and no friction, whatever the parameter set.
+        """
+        p = self.params
+        m2, L2, m3, L3, g = p["arm_mass"], p["arm_length"], p["pendulum_mass"], p["pendulum_length"], p["g"]
+        J2, J3, l3 = m2 * L2**2 / 3, m3 * L3**2 / 12, L3 / 2
+        M = np.array([[J2 + m3 * L2**2, m3 * L2 * l3], [m3 * L2 * l3, J3 + m3 * l3**2]])
+        K = np.array([[0.0, 0.0], [0.0, m3 * g * l3]])
+        Minv = np.linalg.inv(M)
+        A = np.block([[np.zeros((2, 2)), np.eye(2)], [Minv @ K, np.zeros((2, 2))]])
+        B = np.concatenate([np.zeros(2), Minv[:, 0]]).reshape(4, 1)
+        names = [s.name for s in self.states[:4]]
+        return control.ss(A, B, np.eye(4), 0, states=names, inputs=["torque"], outputs=names)
+
+    def balance_model(self) -> control.StateSpace:
+        """MuJoCo's linearization at the upright in x1..x4 (for a DC motor, its current residualized).
+
+        With ``reglab.dcmotor`` the 5-state linearization is the motor's ODE
+        exactly.  MuJoCo's native ``<dcmotor>`` forces ``actearly``: its torque
+        uses the current at the end of the step, integrated exactly over it,
+        so its continuous linearization depends on the time step (the
+        current's column scaled by ``exp(-Rm dt / Lm)``, 0.48 at 0.1 ms, and a
+        direct path from the voltage to the accelerations,
+        ``kt (1 - exp(-Rm dt / Lm)) / Rm``).  With ``di/dt = 0`` both motors
+        leave the torque ``kt (V - km x3) / Rm`` exactly (``tests/test_furuta.py``).
+        """
+        plant = self.linearize("upright")
+        if plant.nstates > 4:
+            # The current settles in Lm / Rm (0.14 ms), far inside one control period: di/dt = 0.
+            plant = control.modred(
+                plant, elim_states=list(range(4, plant.nstates)), method="matchdc", warn_unstable=False
+            )
+        return plant
+
+    def energy_model(self) -> RotaryPendulumEnergy:
+        """The controller's energy model, from the parameters (independent of the MJCF)."""
+        p = self.params
+        m3, L2, l3 = p["pendulum_mass"], p["arm_length"], p["pendulum_length"] / 2
+        upright = p["column_inertia"] + p["arm_inertia"] + m3 * L2**2 + p["pendulum_axial_inertia"]
+        return RotaryPendulumEnergy(
+            upright_inertia=upright,
+            pivot_inertia=self.pendulum_pivot_inertia,
+            axial_inertia=p["pendulum_axial_inertia"],
+            coupling=m3 * L2 * l3,
+            mgl=self.pendulum_mgl,
+            measure=p["swingup_energy"],
+        )
+
+    # ------------------------------------------------------------ derived signals
+    def derived_signals(self) -> Sequence[Signal]:
+        return (
+            Signal("x2_wrapped", "rad", "pendulum angle from upright, wrapped into [-pi, pi)"),
+            Signal("T1", "J", "rod 1's kinetic energy (3.18a)"),
+            Signal("T2", "J", "rod 2's kinetic energy J_A w2^2 / 2 (3.18b)"),
+            Signal("T3", "J", "rod 3's kinetic energy (3.18d)"),
+            Signal("V3", "J", "rod 3's potential energy from hanging (3.18e)"),
+            Signal("E", "J", "total energy T1 + T2 + T3 + V3"),
+            Signal("H", "kg m^2/s", "angular momentum about the vertical"),
+            Signal("E_available", "J", "E - H^2 / (2 J0): the energy the pendulum can use on a free arm"),
+            Signal("E_pendulum", "J", "J_B x4^2 / 2 + V3: the pendulum's own energy in the arm's frame"),
+        )
+
+    def energies(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """``[T1, T2, T3, V3, E, H, E_available, E_pendulum]`` at one state, from MuJoCo's kinematics and mass matrix.
+
+        Energies in J, H in kg m^2/s; see the module docstring.
+        """
+        m, d = self.model, self._energy_data()
+        ids = self._energy_ids
+        d.qpos[:2], d.qvel[:2] = qpos, qvel
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_makeM(m, d)
+        mujoco.mj_comVel(m, d)
+        velocity = np.empty(6)
+        # [angular; linear] velocity in the world frame, at each object.
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, ids["rod1"], velocity, 0)
+        w1 = velocity[:3].copy()
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, ids["rod2"], velocity, 0)
+        w2 = velocity[:3].copy()
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, ids["G3"], velocity, 0)
+        w3, v3 = velocity[:3], velocity[3:]
+        axis = d.xmat[ids["rod3"]].reshape(3, 3)[:, 2]
+        spin = w3 @ axis
+        w3_across = w3 - spin * axis
+        m3, l3 = m.body_mass[ids["rod3"]], m.body_ipos[ids["rod3"]][2]
+        J3, J3_axial = m.body_inertia[ids["rod3"]][0], m.body_inertia[ids["rod3"]][2]
+        out = np.empty(8)
+        out[0] = 0.5 * m.body_inertia[ids["rod1"]][2] * (w1 @ w1)
+        out[1] = 0.5 * m.body_inertia[ids["rod2"]][2] * (w2 @ w2)
+        out[2] = 0.5 * m3 * (v3 @ v3) + 0.5 * J3 * (w3_across @ w3_across) + 0.5 * J3_axial * spin**2
+        hanging = d.site_xpos[ids["B"]][2] - l3
+        out[3] = -m.opt.gravity[2] * m3 * (d.site_xpos[ids["G3"]][2] - hanging)
+        out[4] = out[0] + out[1] + out[2] + out[3]
+        momentum = np.empty(m.nv)
+        mujoco.mj_mulM(m, d, momentum, d.qvel)
+        out[5] = momentum[0]
+        out[6] = out[4] - out[5] ** 2 / (2.0 * self._upright_inertia)
+        out[7] = 0.5 * (J3 + m3 * l3**2) * qvel[1] ** 2 + out[3]
+        return out
+
+    def _energy_data(self) -> mujoco.MjData:
+        if getattr(self, "_kinematics", None) is None:
+            m = self.model
+            d = mujoco.MjData(m)
+            self._energy_ids = {
+                "rod1": m.body("rod1").id,
+                "rod2": m.body("rod2").id,
+                "rod3": m.body("rod3").id,
+                "G3": m.site("G3").id,
+                "B": m.site("B").id,
+            }
+            # J0: the (arm, arm) entry of the mass matrix with the pendulum upright.
+            mujoco.mj_forward(m, d)
+            full = np.zeros((m.nv, m.nv))
+            mujoco.mj_fullM(m, d, full)
+            self._upright_inertia = float(full[0, 0])
+            self._kinematics = d
+        return self._kinematics
+
+    def compute_derived(self, trajectory: Trajectory, start: int, stop: int) -> np.ndarray:
+        X = trajectory.values("state")[start:stop]
+        out = np.empty((stop - start, 9))
+        out[:, 0] = (X[:, 1] + math.pi) % (2 * math.pi) - math.pi
+        for row, x in enumerate(X):
+            out[row, 1:] = self.energies(x[:2], x[2:4])
+        return out
+
+    # -------------------------------------------------------------- scenarios
+    def make_scenarios(self) -> Mapping[str, Scenario]:
+        p = self.params
+        limit = p["input_limit"]
+        unit = self.make_inputs()[0].unit
+        # Five periods of the hanging pendulum's small swings (about B, the arm held).
+        capture_bound = round(5 * 2 * math.pi * math.sqrt(self.pendulum_pivot_inertia / self.pendulum_mgl), 1)
+        hold = Requirement(
+            "upright_hold", HOLD, ">=", "s", "final stretch with |x2| < 3 degrees", signal="derived.x2_wrapped"
+        )
+        command = Requirement(
+            "peak_command", limit, "<=", unit, "largest |commanded input|, before the clamp", signal="signal.u_command"
+        )
+        swingup = Spec(
+            (
+                Requirement("capture_time", capture_bound, "<=", "s", "last switch to balance", signal="signal.mode"),
+                hold,
+                command,
+            )
+        )
+        balance = Spec(
+            (
+                Requirement("capture_time", 0.1, "<=", "s", "last switch to balance", signal="signal.mode"),
+                Requirement("falls", 0.0, "<=", "", "falls back to swing-up", signal="signal.mode"),
+                hold,
+                command,
+            )
+        )
+        return {
+            "swingup": Scenario(
+                name="swingup",
+                description="hanging at rest: swing up, catch, balance",
+                duration=capture_bound + 2.5 + HOLD,
+                initial_state={"x2": math.pi},
+                reference=Reference((), ()),
+                spec=swingup,
+            ),
+            "balance": Scenario(
+                name="balance",
+                description="start 0.05 rad from upright, push the pendulum at t = 1 s for 0.1 s, keep it up",
+                duration=1.1 + 3.0 + HOLD + 1.0,
+                initial_state={"x2": 0.05},
+                reference=Reference((), ()),
+                spec=balance,
+                disturbances=(Disturbance("push", "pendulum", p["push"], 1.0, 1.1),),
+            ),
+            # Thesis chapter 4: released 0.05 rad from hanging, input held at zero, beside the linearization.
+            # The free arm swings in reaction, so the linear model holds less far than for a plain pendulum:
+            # 10 % up to 0.11 rad on the thesis's set (the arm is light), 0.33 rad on the QUBE.
+            "linear-vs-nonlinear": comparison_scenario(
+                self,
+                operating_point="hanging",
+                direction={"x2": 1.0},
+                amplitude=0.05,
+                horizon=round(2 * 2 * math.pi * math.sqrt(self.pendulum_pivot_inertia / self.pendulum_mgl), 2),
+                compared=("x2",),
+                amplitudes=(0.01, 0.03, 0.1, 0.3, 1.0),
+                unit="rad",
+                description="released 0.05 rad from hanging, input held at zero, beside its linearization; "
+                "linearization error against amplitude",
+            ),
+        }
+
+    # -------------------------------------------------------------- control
+    def default_controller(self, scenario: Scenario) -> SwingUpSupervisor:
+        p = self.params
+        Er = self.reference_energy
+        plant = self.balance_model()
+        Q1 = np.diag([p["q_arm"], p["q_pendulum"], p["q_arm_rate"], p["q_pendulum_rate"]])
+        Ts = p["control_period"]
+        design = sampled_lq(plant, Q1, [[p["q_input"]]], Ts)
+        info = {
+            "method": "discrete LQ (sampled continuous cost) on MuJoCo's linearization at the upright",
+            "Q1": design.Q1,
+            "Q2": design.Q2,
+            "closed_loop_poles_s": np.log(design.poles.astype(complex)) / Ts,
+            "L_continuous": lq(plant, Q1, [[p["q_input"]]]).gain,
+        }
+        balance = LinearStateFeedback(design.gain, wrap=(0, 1), sample_time=Ts, info=info)
+        swing_up = EnergySwingUp(
+            self.energy_model(),
+            p["input_limit"],
+            p["switchvalue"] * Er,
+            p["energymultiplier"],
+            p["upperElevel"] * Er,
+            p["lowerElevel"] * Er,
+            sample_time=p["control_period"],
+        )
+        return SwingUpSupervisor(
+            swing_up,
+            balance,
+            p["controllerswitchvalue"],
+            p["fall_angle"],
+            angle_index=1,
+            input_limit=p["input_limit"],
+            hold=(0,),
+            sample_time=p["control_period"],
+            input_unit=self.inputs[0].unit,
+        )
+
+    def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
+        """The LQ design's running cost, angles wrapped (so a pendulum upright after a turn costs nothing)."""
+        p = self.params
+        x1, x2 = wrap_angle(float(state[0])), wrap_angle(float(state[1]))
+        return float(
+            p["q_arm"] * x1 * x1
+            + p["q_pendulum"] * x2 * x2
+            + p["q_arm_rate"] * state[2] ** 2
+            + p["q_pendulum_rate"] * state[3] ** 2
+            + p["q_input"] * inputs[0] ** 2
+        )
+
+    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+        """The spec's metrics (see the module docstring), plus ``falls``, ``peak_arm_rate`` and ``arm_travel``.
+
+        Without the supervisor's ``mode`` and ``u_command`` signals (a controller
+        of your own), ``capture_time`` is the start of the final stretch with
+        |x2| < controllerswitchvalue and ``peak_command`` is read from the
+        applied (clamped) input.
+        """
+        t = trajectory.time
+        angle = trajectory["derived.x2_wrapped"]
+        if "signal.mode" in trajectory:
+            caught = trajectory["signal.mode"] == BALANCE
+        else:
+            caught = np.abs(angle) < self.params["controllerswitchvalue"]
+        if caught[-1]:
+            left = np.flatnonzero(~caught)
+            capture = float(t[left[-1] + 1]) if left.size else float(t[0])
+        else:
+            capture = math.inf
+        outside = np.flatnonzero(~(np.abs(angle) < UPRIGHT_BAND))
+        hold = float(t[-1] - t[outside[-1]]) if outside.size else float(t[-1] - t[0])
+        if "signal.u_command" in trajectory:
+            command = float(np.max(np.abs(trajectory["signal.u_command"])))
+        else:
+            command = float(np.max(np.abs(trajectory["input.drive"])))
+        x1 = trajectory["state.x1"]
+        return {
+            "capture_time": capture,
+            "upright_hold": hold,
+            "peak_command": command,
+            "falls": float(np.count_nonzero(np.diff(caught.astype(int)) < 0)),
+            "peak_arm_rate": float(np.max(np.abs(trajectory["state.x3"]))),
+            "arm_travel": float(np.max(np.abs(x1 - x1[0]))),
+        }
+
+    def guides(self, trajectory: Trajectory, scenario: Scenario) -> list[Guide]:
+        p = self.params
+        t_end = float(trajectory.time[-1])
+        whole = np.array([0.0, t_end])
+        Er = self.reference_energy
+        limit = p["input_limit"]
+        guides = [
+            Guide("upperElevel", "signal.swingup_energy", whole, np.full(2, p["upperElevel"] * Er)),
+            Guide("lowerElevel", "signal.swingup_energy", whole, np.full(2, p["lowerElevel"] * Er)),
+            Guide("Er", "signal.swingup_energy", whole, np.full(2, Er)),
+            Guide("input_limit_upper", "signal.u_command", whole, np.full(2, limit)),
+            Guide("input_limit_lower", "signal.u_command", whole, np.full(2, -limit)),
+            Guide("controllerswitchvalue_upper", "derived.x2_wrapped", whole, np.full(2, p["controllerswitchvalue"])),
+            Guide("controllerswitchvalue_lower", "derived.x2_wrapped", whole, np.full(2, -p["controllerswitchvalue"])),
+        ]
+        span = np.array([max(t_end - HOLD, 0.0), t_end])
+        guides += [
+            Guide("upright_band_upper", "derived.x2_wrapped", span, np.full(2, UPRIGHT_BAND)),
+            Guide("upright_band_lower", "derived.x2_wrapped", span, np.full(2, -UPRIGHT_BAND)),
+        ]
+        return guides
+
+    def panels(self) -> list[tuple[str, list[str]]]:
+        unit = self.inputs[0].unit
+        panels = [
+            ("pendulum angle x2, wrapped [rad]", ["derived.x2_wrapped"]),
+            ("arm angle x1 [rad]", ["state.x1"]),
+            ("rates [rad/s]", ["state.x3", "state.x4"]),
+            (
+                "energies and switching levels [J]",
+                [
+                    "signal.swingup_energy",
+                    "signal.switchvalue",
+                    "derived.E_available",
+                    "derived.E_pendulum",
+                    "derived.E",
+                    "derived.V3",
+                    "derived.T1",
+                    "derived.T2",
+                    "derived.T3",
+                ],
+            ),
+            ("mode (0 swing-up, 1 balance)", ["signal.mode", "signal.guard"]),
+            (f"input [{unit}]", ["signal.u_command", "input.drive"]),
+        ]
+        if self.model.na:
+            panels.append(("armature current [A]", ["state.current"]))
+        return panels
