@@ -25,11 +25,6 @@ def run():
     return lab, labs.run(lab)
 
 
-@pytest.fixture
-def registered(monkeypatch):
-    monkeypatch.setitem(labs.LABS, "belt_drive", "labs.belt_drive:BeltDriveLab")
-
-
 def cli(capsys, *argv):
     code = main(list(argv))
     out, err = capsys.readouterr()
@@ -109,7 +104,7 @@ def test_a_softer_belt_slips_as_tc_squared_and_fails_the_spec(run):
     assert not soft.passed
 
 
-def test_linearization_is_the_reduced_model_plus_the_belts_mode(capsys, registered):
+def test_linearization_is_the_reduced_model_plus_the_belts_mode(capsys):
     lab = BeltDriveLab()
     plant = lab.linearize("rest")
     c = lab.soft_constraint()
@@ -129,7 +124,7 @@ def test_linearization_is_the_reduced_model_plus_the_belts_mode(capsys, register
     assert code == 0 and np.allclose(data["A"], plant.A) and data["states"][:2] == ["theta1", "theta2"]
 
 
-def test_run_through_the_cli_with_a_recording(capsys, tmp_path, registered):
+def test_run_through_the_cli_with_a_recording(capsys, tmp_path):
     out = tmp_path / "belt.rrd"
     code, text, _ = cli(capsys, "run", "belt_drive", "--json", "--out", str(out))
     data = json.loads(text)

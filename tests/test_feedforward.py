@@ -28,12 +28,6 @@ F = (0.711 * s**2 + 2.043 * s + 5.33) / (0.1 * s**2 + s)
 GM = 100 / (s**2 + 20 * s + 100)
 
 
-@pytest.fixture
-def registered(monkeypatch):
-    """The lab under its name, whether or not labs/registry.py lists it yet."""
-    monkeypatch.setitem(labs.LABS, "feedforward", "labs.feedforward:FeedforwardLab")
-
-
 @pytest.fixture(scope="module")
 def runs():
     lab = FeedforwardLab()
@@ -217,7 +211,7 @@ def test_differentiating_pointwise_loses_the_impulses_and_the_direct_term():
 
 
 # ------------------------------------------------------------------ CLI and recording
-def test_reglab_run_json_and_recording(capsys, tmp_path, registered):
+def test_reglab_run_json_and_recording(capsys, tmp_path):
     out = tmp_path / "ff.rrd"
     code, text, _ = cli(capsys, "run", "feedforward", "--json", "--out", str(out))
     data = json.loads(text)
@@ -236,7 +230,7 @@ def test_reglab_run_json_and_recording(capsys, tmp_path, registered):
     assert set(entry["scenarios"]) == {"feedforward", "pid"} and entry["operating_points"] == ["origin"]
 
 
-def test_reglab_linearize_prints_the_plant_itself(capsys, registered):
+def test_reglab_linearize_prints_the_plant_itself(capsys):
     code, text, _ = cli(capsys, "linearize", "feedforward", "--json")
     data = json.loads(text)
     assert code == 0 and data["dt"] is None and data["operating_point"]["name"] == "origin"
@@ -259,7 +253,7 @@ def test_reglab_linearize_prints_the_plant_itself(capsys, registered):
         assert code == 2 and message in err and err.count("\n") == 1
 
 
-def test_bad_input_is_one_line(capsys, registered):
+def test_bad_input_is_one_line(capsys):
     for argv, message in (
         (["--set", "step=0"], "parameter step = 0 is not accepted"),
         (["--set", "control_period=0.0123456"], "is not a whole multiple of the physics time step"),
@@ -272,7 +266,7 @@ def test_bad_input_is_one_line(capsys, registered):
 
 
 # ------------------------------------------------------------------------ dm_env
-def test_the_lti_lab_is_a_dm_env_environment(runs, registered):
+def test_the_lti_lab_is_a_dm_env_environment(runs):
     lab = FeedforwardLab()
     scenario = lab.scenario("feedforward")
     env = make_environment("feedforward", "feedforward", seed=0)

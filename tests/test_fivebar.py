@@ -479,10 +479,9 @@ def test_start_must_close_the_loop():
         lab.initial_physics_state(dataclasses.replace(scen, initial_state={"v1": 0.3, "v2": 0.3 + math.pi}))
 
 
-def test_command_line_refuses_a_target_outside_the_workspace(monkeypatch, capsys, tmp_path):
+def test_command_line_refuses_a_target_outside_the_workspace(capsys, tmp_path):
     from labs.cli import main
 
-    monkeypatch.setitem(labs.LABS, "fivebar", "labs.fivebar:FiveBarLab")
     out = tmp_path / "never.rrd"
     code = main(["run", "fivebar", "--set", "target_x=2.5", "--out", str(out)])
     _, err = capsys.readouterr()

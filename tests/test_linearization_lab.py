@@ -16,16 +16,8 @@ import pytest
 import labs
 from labs.cli import main
 
-#: Labs of this issue that may not be registered yet; every registered lab is checked too.
-EXTRA = {"belt_drive": "labs.belt_drive:BeltDriveLab", "two_masses": "labs.two_masses:TwoMassesLab"}
-NAMES = sorted(set(labs.LABS) | set(EXTRA))
-
-
-@pytest.fixture(autouse=True)
-def registered(monkeypatch):
-    for name, target in EXTRA.items():
-        if name not in labs.LABS:
-            monkeypatch.setitem(labs.LABS, name, target)
+#: Every registered lab with a MuJoCo model (an LTI lab's linearize is its plant: tests/test_feedforward.py).
+NAMES = [name for name in labs.LABS if labs.load_lab(name).model is not None]
 
 
 def linearize(capsys, *argv) -> dict:
@@ -38,8 +30,6 @@ def linearize(capsys, *argv) -> dict:
 @pytest.mark.parametrize("name", NAMES)
 def test_every_lab_linearizes_at_every_operating_point(capsys, name):
     lab = labs.load_lab(name)
-    if lab.model is None:
-        pytest.skip(f"{name} is an LTI lab (its linearize prints the plant itself; see its own tests)")
     m = lab.model
     n = 2 * m.nv + m.na
     dt = lab.control_period

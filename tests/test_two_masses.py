@@ -25,11 +25,6 @@ def run():
     return lab, labs.run(lab)
 
 
-@pytest.fixture
-def registered(monkeypatch):
-    monkeypatch.setitem(labs.LABS, "two_masses", "labs.two_masses:TwoMassesLab")
-
-
 def test_mujoco_matches_the_eigenmode_solution(run):
     lab, result = run
     assert lab.frequency == pytest.approx(W, rel=1e-12)
@@ -67,7 +62,7 @@ def test_momentum_is_the_impulse_and_the_centre_of_mass_coasts(run):
     assert np.max(np.abs(centre[pushed] - expected[pushed])) < 1e-9
 
 
-def test_linearization_and_mode_shapes(capsys, registered):
+def test_linearization_and_mode_shapes(capsys):
     lab = TwoMassesLab()
     plant = lab.linearize("rest")
     A, B, _ = lab.analytic_linearization()
@@ -100,7 +95,7 @@ def test_a_block_diagram_with_a_one_step_delay_breaks_newtons_third_law():
         delayed_coupling(lab, 1)
 
 
-def test_run_through_the_cli(capsys, tmp_path, registered):
+def test_run_through_the_cli(capsys, tmp_path):
     out = tmp_path / "two.rrd"
     code = main(["run", "two_masses", "--json", "--out", str(out)])
     data = json.loads(capsys.readouterr().out)
