@@ -164,6 +164,18 @@ def closed_loop(repeat: int, start: str) -> None:
         f"{error_lab:.1e} m | python-control sample by sample (rtol = {chosen:g}) {t_pc * 1e3:6.1f} ms, error "
         f"{error_pc:.1e} m | speed ratio {t_pc / t_lab:5.1f}"
     )
+    # Matched accuracy the other way: the largest physics step at which reglab is as accurate as python-control.
+    for dt in (0.5, 0.2, 0.1, 0.05, 0.02, 0.01, 0.005):
+        fine = TanksLab("thesis", {"timestep": dt})
+        fine.scenarios[scenario.name] = scenario
+        t_fine, fine_result = best_of(repeat, lambda fine=fine: labs.run(fine, scenario.name, duration=T_END, seed=0))
+        error_fine = np.abs(fine_result.trajectory.values("state") - reference).max()
+        if error_fine <= error_pc:
+            break
+    print(
+        f"    matched accuracy: reglab at physics dt = {dt:g} s {t_fine * 1e3:6.1f} ms, error {error_fine:.1e} m | "
+        f"speed ratio {t_pc / t_fine:5.1f}"
+    )
 
 
 def main() -> None:

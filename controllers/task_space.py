@@ -60,6 +60,7 @@ happened (:attr:`TaskSpacePID.report`).
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
 import numpy as np
@@ -156,7 +157,7 @@ def damped_inverse(matrix: np.ndarray, threshold: float, max_damping_ratio: floa
     return (vt.T * gains) @ u.T, math.sqrt(lam2), s_min, s_max
 
 
-class TaskSpacePID(ControllerBase):
+class TaskSpacePID(ControllerBase, ABC):
     """Two PIDs (x and y of the tip) mapped to two torques through the inverse of :meth:`task_matrix`.
 
     Parameters
@@ -237,9 +238,9 @@ class TaskSpacePID(ControllerBase):
         self.reset()
 
     # ------------------------------------------------------------ the matrix
+    @abstractmethod
     def task_matrix(self, y: np.ndarray) -> np.ndarray:
         """The 2x2 matrix of tip motion per driven-angle motion whose inverse maps task effort to torques."""
-        raise NotImplementedError
 
     # ------------------------------------------------------------ protocol
     def reset(self) -> None:
