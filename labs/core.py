@@ -311,10 +311,6 @@ def compiler_message(exc: Exception) -> str:
     return " ".join(lines) or type(exc).__name__
 
 
-def _format_value(v) -> str:
-    return f"{v:g}" if isinstance(v, float) else str(v)
-
-
 class Lab(ABC):
     """Base class of every lab.
 
@@ -496,10 +492,6 @@ class Lab(ABC):
     def plant_timestep(self) -> float:
         """The physics time step in s."""
         return float(self.model.opt.timestep)
-
-    def output_sensor_indices(self) -> np.ndarray:
-        """Indices into ``sensordata`` of the outputs that read sensors (see :meth:`output_map`)."""
-        return self.output_map().sensor_index
 
     def initial_control(self, scenario: Scenario) -> np.ndarray:
         """``ctrl`` before the first sample: the default operating point's (fills delay buffers)."""
@@ -691,11 +683,3 @@ class Lab(ABC):
         for u in self.inputs:
             panels.append((f"{u.name} [{u.unit}]" if u.unit else u.name, [f"input.{u.name}"]))
         return panels
-
-    # ------------------------------------------------------------ listing
-    @classmethod
-    def describe_parameters(cls) -> list[str]:
-        return [
-            f"{p.name} = {_format_value(p.default)} {p.unit}  ({p.description})".replace("  ()", "")
-            for p in cls.parameters
-        ]

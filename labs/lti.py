@@ -336,9 +336,6 @@ class LtiLab(Lab):
             raise RuntimeError(f"lab {self.name} needs a control_period parameter")
         return float(self.params["control_period"])
 
-    def output_sensor_indices(self) -> np.ndarray:
-        return np.arange(self.system.noutputs)
-
     # ----------------------------------------------------------------- plant
     def make_plant(self) -> LtiPlant:
         return LtiPlant(self.system, self.plant_timestep(), self.input_names)

@@ -246,7 +246,16 @@ def simulate(
     qpos, qvel, act = lab.initial_physics_state(scenario)
     plant.reset(qpos, qvel, act, lab.initial_control(scenario))
     if hasattr(controller, "reset"):
-        _call(controller.reset, "reset()", None, traj, 0)
+        try:
+            controller.reset()
+        except ReglabError:
+            raise
+        except Exception as exc:
+            raise ControllerError(
+                _controller_exception(controller, exc, 0.0, "reset"),
+                traj.truncated(0),
+                0.0,
+            ) from None
     step = controller.step
     signals = controller.signals if S is not None else None
     progress_line = _Progress(f"{lab.name}/{scenario.name}", duration, progress)
@@ -372,23 +381,15 @@ def simulate(
     return traj
 
 
-def _call(fn, label, controller, traj, row):
-    try:
-        fn()
-    except ReglabError:
-        raise
-    except Exception as exc:
-        raise ControllerError(f"controller {label} raised {type(exc).__name__}: {exc}", traj.truncated(row)) from None
-
-
-def _controller_exception(controller, exc: Exception, t: float) -> str:
+def _controller_exception(controller, exc: Exception, t: float, method: str = "step") -> str:
     where = ""
     tb = exc.__traceback__
     while tb is not None and tb.tb_next is not None:
         tb = tb.tb_next
     if tb is not None:
         where = f" ({Path(tb.tb_frame.f_code.co_filename).name} line {tb.tb_lineno})"
-    return f"controller {type(controller).__name__}.step raised {type(exc).__name__}: {exc} at t = {t:.6g} s{where}"
+    name = type(controller).__name__
+    return f"controller {name}.{method} raised {type(exc).__name__}: {exc} at t = {t:.6g} s{where}"
 
 
 def _shape_message(lab: Lab, controller, u: np.ndarray, t: float) -> str:

@@ -211,3 +211,26 @@ def test_student_class_gets_the_lab():
     result = labs.run("pendulum", controller=UsesLab, duration=0.5)
     assert result.controller == "UsesLab"
     assert result.sample_time == 0.01
+
+
+def test_trajectory_saves_every_column_with_units(tmp_path):
+    traj = labs.run("pendulum", duration=1.0).trajectory
+    path = tmp_path / "run.npz"
+    traj.save(path)
+    data = np.load(path)
+    for key in traj.keys():
+        assert np.array_equal(data[key.replace(".", "__")], traj[key])
+    units = dict(item.split("=", 1) for item in data["units"])
+    assert units["state.theta"] == "rad" and units["input.torque"] == "N m" and units["time"] == "s"
+
+
+def test_controller_whose_reset_raises():
+    class BadReset:
+        def reset(self):
+            raise KeyError("gains")
+
+        def step(self, t, y, r):
+            return 0.0
+
+    with pytest.raises(ControllerError, match=r"controller BadReset.reset raised KeyError: 'gains' at t = 0 s"):
+        labs.run("pendulum", controller=BadReset(), duration=1.0)
