@@ -338,6 +338,8 @@ class Lab(ABC):
     mjcf: ClassVar[str | None] = None
     #: Whether the model names reglab's C plugins (they are loaded before compiling).
     plugins: ClassVar[bool] = False
+    #: The dm_control Physics subclass naming this lab's quantities (``labs.physics.Physics`` when None).
+    physics_class: ClassVar[type | None] = None
     parameters: ClassVar[tuple[Parameter, ...]] = ()
     parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"default": {}}
     default_parameter_set: ClassVar[str] = "default"
@@ -412,7 +414,7 @@ class Lab(ABC):
         """A dm_control ``Physics`` of this lab's model, for named access (``physics.named.data.qpos``)."""
         from labs.physics import make_physics
 
-        return make_physics(self.model, getattr(self, "physics_class", None))
+        return make_physics(self.model, self.physics_class)
 
     # ----------------------------------------------------------------- signals
     def make_states(self) -> Sequence[Signal]:

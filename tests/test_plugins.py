@@ -328,3 +328,23 @@ def test_a_library_built_for_another_mujoco_is_refused(tmp_path):
     ) in out.stdout
     assert "COMPILED" not in out.stdout and "ENGINE:" in out.stdout
     assert "was built against MuJoCo 4.0.99 but is loaded into MuJoCo" in out.stdout + out.stderr
+
+
+def test_dcmotor_clamps_to_the_supply_and_copies_cleanly():
+    lab = DCMotorLab()
+    runs = []
+    for volts in (24.0, 100.0):  # the supply is +-24 V: 100 V must act as 24 V
+        d = mujoco.MjData(lab.model)
+        d.ctrl[0] = volts
+        for _ in range(200):
+            mujoco.mj_step(lab.model, d)
+        runs.append(d)
+    assert np.array_equal(runs[0].act, runs[1].act) and runs[0].act[0] > 0
+    twin = copy.copy(runs[0])
+    for _ in range(50):
+        mujoco.mj_step(lab.model, runs[0])
+        mujoco.mj_step(lab.model, twin)
+    assert np.array_equal(twin.qvel, runs[0].qvel) and np.array_equal(twin.act, runs[0].act)
+    # The torque is K i on the shaft.
+    mujoco.mj_forward(lab.model, twin)
+    assert twin.actuator_force[0] == pytest.approx(lab.params["K"] * twin.act[0], rel=1e-12)
