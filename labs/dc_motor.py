@@ -51,6 +51,7 @@ from analysis import OperatingPoint, overshoot, settling_time
 from controllers import PID
 from labs.core import Disturbance, Guide, Lab, Output, Parameter, Reference, Requirement, Scenario, Signal, Spec
 from labs.physics import Physics
+from labs.plugins import make_dc_motor
 from labs.trajectory import Trajectory
 
 __all__ = ["DCMotorLab", "DCMotorPhysics"]
@@ -80,7 +81,6 @@ class DCMotorLab(Lab):
     name = "dc_motor"
     title = "DC motor speed control with PID (thesis 3.2)"
     mjcf = "dc_motor.xml"
-    plugins = True
     physics_class = DCMotorPhysics
     parameters = (
         Parameter("J", 0.01, "kg m^2", "flywheel inertia", 1e-9, 1e6),
@@ -112,6 +112,11 @@ class DCMotorLab(Lab):
     default_parameter_set = "ctms"
     default_scenario = "step"
 
+    @property
+    def plugins(self) -> bool:
+        """Whether the model needs reglab's C plugins (``motor = plugin``)."""
+        return self.params["motor"] == "plugin"
+
     # ------------------------------------------------------------------ model
     def edit_model(self, spec: mujoco.MjSpec) -> None:
         p = self.params
@@ -119,19 +124,8 @@ class DCMotorLab(Lab):
         wheel = spec.body("flywheel")
         wheel.inertia = [0.6 * p["J"], 0.6 * p["J"], p["J"]]
         spec.joint("hinge").damping = [p["b"], 0.0, 0.0]  # linear viscous friction -b w
-        supply = [-p["supply_voltage"], p["supply_voltage"]]
-        motor = spec.actuator("motor")
-        if p["motor"] == "plugin":
-            motor.ctrlrange = supply
-            config = {"resistance": p["R"], "inductance": p["L"], "motorconst": p["K"]}
-            motor.plugin.config = {key: str(value) for key, value in config.items()}
-        else:
-            spec.delete(motor)
-            native = spec.add_actuator(name="motor", target="hinge", trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            native.set_to_dcmotor(motorconst=[p["K"], p["K"]], resistance=p["R"], inductance=[p["L"], 0.0])
-            native.ctrllimited = 1
-            native.ctrlrange = supply
-            spec.sensor("torque").objname = "motor"
+        spec.actuator("motor").ctrlrange = [-p["supply_voltage"], p["supply_voltage"]]
+        make_dc_motor(spec, "motor", resistance=p["R"], inductance=p["L"], motorconst=p["K"], kind=p["motor"])
 
     # ---------------------------------------------------------------- signals
     def make_states(self) -> Sequence[Signal]:

@@ -178,6 +178,7 @@ from labs.core import (
     Spec,
 )
 from labs.physics import Physics
+from labs.plugins import make_dc_motor
 from labs.trajectory import Trajectory
 
 __all__ = ["FurutaLab", "FurutaPhysics"]
@@ -422,18 +423,14 @@ class FurutaLab(Lab):
         :meth:`balance_model`).
         """
         p = self.params
-        km, R, L = p["motor_constant"], p["motor_resistance"], p["motor_inductance"]
-        drive = spec.actuator("drive")
-        if p["motor"] == "native":
-            drive.set_to_dcmotor(motorconst=[km, km], resistance=R, inductance=[L, 0.0])
-            return
-        spec.activate_plugin("reglab.dcmotor")
-        # An explicit instance: setting .config on an actuator's implicit plugin
-        # crashes MuJoCo 4.0.1's bindings (segfault) when the MJCF gave none.
-        motor = spec.add_plugin(name="drive_motor", plugin_name="reglab.dcmotor", active=True)
-        motor.config = {"resistance": repr(R), "inductance": repr(L), "motorconst": repr(km)}
-        drive.plugin = motor
-        drive.actdim = 1
+        make_dc_motor(
+            spec,
+            "drive",
+            resistance=p["motor_resistance"],
+            inductance=p["motor_inductance"],
+            motorconst=p["motor_constant"],
+            kind=p["motor"],
+        )
 
     @property
     def plugins(self) -> bool:

@@ -19,7 +19,7 @@ import mujoco
 
 from analysis.errors import ReglabError
 
-__all__ = ["LIBRARY_NAME", "load_plugins", "plugin_library_path", "version_text"]
+__all__ = ["LIBRARY_NAME", "load_plugins", "make_dc_motor", "plugin_library_path", "version_text"]
 
 LIBRARY_NAME = "libreglab_plugins.so"
 _loaded: Path | None = None
@@ -74,3 +74,33 @@ def load_plugins() -> Path:
     mujoco.mj_loadPluginLibrary(str(path))
     _loaded = path
     return path
+
+
+def make_dc_motor(
+    spec: mujoco.MjSpec, actuator: str, *, resistance: float, inductance: float, motorconst: float, kind: str = "plugin"
+) -> None:
+    """Make ``actuator`` a DC motor whose control is its terminal voltage (V), in place.
+
+    ``L di/dt = V - R i - K w``, torque ``K i``, the current ``i`` an act entry
+    of the actuator.  ``kind = "plugin"``: reglab's ``reglab.dcmotor`` (load
+    the library before compiling: ``Lab.plugins``); ``"native"``: MuJoCo 4's
+    ``<dcmotor>`` with the same R, K and L.  The actuator keeps its name,
+    transmission, gear and ctrlrange (the supply), so sensors naming it still do.
+    """
+    drive = spec.actuator(actuator)
+    if kind == "native":
+        drive.set_to_dcmotor(motorconst=[motorconst, motorconst], resistance=resistance, inductance=[inductance, 0.0])
+        return
+    if kind != "plugin":
+        raise ReglabError(f"a DC motor is 'plugin' or 'native'; got {kind!r}")
+    spec.activate_plugin("reglab.dcmotor")
+    # An explicit instance: setting .config on an actuator's implicit plugin crashes MuJoCo 4.0.1's
+    # bindings (a segfault) when the MJCF gave it none.
+    circuit = spec.add_plugin(name=f"{actuator}_circuit", plugin_name="reglab.dcmotor", active=True)
+    circuit.config = {
+        "resistance": repr(float(resistance)),
+        "inductance": repr(float(inductance)),
+        "motorconst": repr(float(motorconst)),
+    }
+    drive.plugin = circuit
+    drive.actdim = 1

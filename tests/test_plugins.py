@@ -197,6 +197,14 @@ def test_fourtank_actdim_is_validated():
     assert "actdim of its two actuators must add up to 4 (the levels x1..x4); got 1 + 2" in compiler_message(info.value)
 
 
+def _dc_motor_spec() -> mujoco.MjSpec:
+    """The DC motor's MJCF with its motor made the plugin (as the lab does), not yet compiled."""
+    labs.plugins.load_plugins()
+    spec = mujoco.MjSpec.from_file(str(labs.assets.mjcf_path("dc_motor.xml")))
+    labs.plugins.make_dc_motor(spec, "motor", resistance=1.0, inductance=0.5, motorconst=0.01)
+    return spec
+
+
 @pytest.mark.parametrize(
     ("key", "value", "message"),
     [
@@ -206,19 +214,17 @@ def test_fourtank_actdim_is_validated():
     ],
 )
 def test_dcmotor_config_is_validated(key, value, message):
-    labs.plugins.load_plugins()
-    spec = mujoco.MjSpec.from_file(str(labs.assets.mjcf_path("dc_motor.xml")))
-    config = dict(spec.actuator("motor").plugin.config)
+    spec = _dc_motor_spec()
+    config = dict(spec.plugins[0].config)
     config[key] = value
-    spec.actuator("motor").plugin.config = config
+    spec.plugins[0].config = config
     with pytest.raises(ValueError) as info:
         spec.compile()
     assert message in compiler_message(info.value)
 
 
 def test_dcmotor_actdim_is_validated():
-    labs.plugins.load_plugins()
-    spec = mujoco.MjSpec.from_file(str(labs.assets.mjcf_path("dc_motor.xml")))
+    spec = _dc_motor_spec()
     spec.actuator("motor").actdim = 2
     with pytest.raises(ValueError) as info:
         spec.compile()
@@ -348,3 +354,9 @@ def test_dcmotor_clamps_to_the_supply_and_copies_cleanly():
     # The torque is K i on the shaft.
     mujoco.mj_forward(lab.model, twin)
     assert twin.actuator_force[0] == pytest.approx(lab.params["K"] * twin.act[0], rel=1e-12)
+
+
+def test_make_dc_motor_refuses_an_unknown_kind():
+    spec = mujoco.MjSpec.from_file(str(labs.assets.mjcf_path("dc_motor.xml")))
+    with pytest.raises(labs.ReglabError, match="a DC motor is 'plugin' or 'native'; got 'steam'"):
+        labs.plugins.make_dc_motor(spec, "motor", resistance=1.0, inductance=0.5, motorconst=0.01, kind="steam")

@@ -11,16 +11,14 @@
 
   The armature circuit is the C plugin reglab.dcmotor (plugins/dcmotor.c): its
   current is the actuator's act state, its control the terminal voltage, clamped
-  to ctrlrange (the supply).
+  to ctrlrange (the supply).  labs/dc_motor.py makes the motor below that plugin
+  (or MuJoCo's native <dcmotor>) with the parameter set's R, L and K
+  (labs.plugins.make_dc_motor).
 -->
 <mujoco model="dc_motor">
   <compiler angle="radian" autolimits="true"/>
   <!-- RK4: smooth, contact-free; the plugin's ODE then has a fourth-order error. -->
   <option timestep="0.001" integrator="RK4" gravity="0 0 0"/>
-
-  <extension>
-    <plugin plugin="reglab.dcmotor"/>
-  </extension>
 
   <default>
     <default class="motor">
@@ -49,11 +47,7 @@
 
   <actuator>
     <!-- terminal voltage V (V), limited to the supply +-24 V -->
-    <plugin name="motor" plugin="reglab.dcmotor" joint="hinge" actdim="1" ctrlrange="-24 24">
-      <config key="resistance" value="1"/>
-      <config key="inductance" value="0.5"/>
-      <config key="motorconst" value="0.01"/>
-    </plugin>
+    <motor name="motor" joint="hinge" gear="1" ctrlrange="-24 24"/>
   </actuator>
 
   <sensor>
