@@ -7,6 +7,18 @@ import numpy as np
 from analysis.errors import ReglabError
 
 
+def sample_time(value, name: str = "dt", *, high: float = np.inf) -> float:
+    """``value`` as a positive, finite number of seconds (at most ``high``), or a ReglabError naming it."""
+    limit = f" up to {high:g}" if np.isfinite(high) else ""
+    try:
+        seconds = float(value)
+    except (TypeError, ValueError):
+        raise ReglabError(f"{name} must be a positive number of seconds{limit}; got {value!r}") from None
+    if not np.isfinite(seconds) or seconds <= 0 or seconds > high:
+        raise ReglabError(f"{name} must be a positive number of seconds{limit}; got {seconds}")
+    return seconds
+
+
 def as_matrix(
     value,
     name: str,

@@ -20,7 +20,7 @@ import control
 import numpy as np
 import scipy.linalg
 
-from analysis._checks import as_matrix
+from analysis._checks import as_matrix, sample_time
 from analysis.errors import ReglabError
 from analysis.riccati import solve_are
 
@@ -196,16 +196,6 @@ def _zoh_van_loan(A, B, W, dt):
     return Phi[:n, :n], Phi[:n, n:], (Wd + Wd.T) / 2
 
 
-def _check_dt(dt) -> float:
-    try:
-        dt = float(dt)
-    except (TypeError, ValueError):
-        raise ReglabError(f"dt must be a positive number of seconds; got {dt!r}") from None
-    if not np.isfinite(dt) or dt <= 0:
-        raise ReglabError(f"dt must be a positive, finite number of seconds; got {dt}")
-    return dt
-
-
 def _continuous(plant) -> control.StateSpace:
     plant = _plant(plant)
     if _is_discrete(plant):
@@ -220,7 +210,7 @@ def sampled_cost(plant, Q1, Q2, dt: float, *, M=None):
     ``integral (x^T M^T Q1 M x + u^T Q2 u) dt`` for piecewise-constant u.
     """
     plant = _continuous(plant)
-    dt = _check_dt(dt)
+    dt = sample_time(dt)
     M, Q1, Q2 = _weights(plant, Q1, Q2, M)
     n = plant.nstates
     W = scipy.linalg.block_diag(M.T @ Q1 @ M, Q2)
@@ -231,7 +221,7 @@ def sampled_cost(plant, Q1, Q2, dt: float, *, M=None):
 def sampled_noise(plant, R1, dt: float, *, N=None) -> np.ndarray:
     """Covariance over one sample of the state driven by continuous white noise ``N v1`` of intensity R1."""
     plant = _continuous(plant)
-    dt = _check_dt(dt)
+    dt = sample_time(dt)
     n = plant.nstates
     N = np.eye(n) if N is None else as_matrix(N, "N", vector="column")
     if N.shape[0] != n:
@@ -255,7 +245,7 @@ def sampled_lq(plant, Q1, Q2, dt: float, *, M=None) -> LQDesign:
     cost integrated over each sample (with the cross term it produces).
     """
     plant = _continuous(plant)
-    dt = _check_dt(dt)
+    dt = sample_time(dt)
     M, Q1, Q2 = _weights(plant, Q1, Q2, M)
     n = plant.nstates
     W = scipy.linalg.block_diag(M.T @ Q1 @ M, Q2)
@@ -276,7 +266,7 @@ def sampled_kalman(plant, R1, R2, dt: float, *, N=None) -> KalmanDesign:
     ``filter_gain`` the measurement update.
     """
     plant = _continuous(plant)
-    dt = _check_dt(dt)
+    dt = sample_time(dt)
     N, R1, R2 = _noise(plant, R1, R2, N)
     Ad = scipy.linalg.expm(plant.A * dt)
     Qd = sampled_noise(plant, R1, dt, N=N)

@@ -26,6 +26,7 @@ import control
 import mujoco
 import numpy as np
 
+from analysis._checks import sample_time
 from analysis.errors import ReglabError
 
 __all__ = ["OperatingPoint", "continuous_dynamics", "linearize", "linearize_discrete", "sensor_indices"]
@@ -284,12 +285,7 @@ def linearize_discrete(
         dt = float(m.opt.timestep)
         steps = 1
     else:
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ReglabError(f"dt must be a positive number of seconds; got {dt!r}") from None
-        if not np.isfinite(dt) or dt <= 0 or dt > 1e4:
-            raise ReglabError(f"dt must be a positive number of seconds up to 1e4; got {dt}")
+        dt = sample_time(dt, high=1e4)
         ratio = dt / m.opt.timestep
         steps = max(1, round(ratio))
         if abs(steps - ratio) > 1e-9 * ratio:

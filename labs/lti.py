@@ -42,6 +42,7 @@ import scipy.linalg
 from dm_env import specs
 
 from analysis import OperatingPoint
+from analysis._checks import sample_time
 from analysis.errors import ReglabError
 from labs.core import Lab, Output, Scenario, Signal
 from labs.plant import PlantError
@@ -374,12 +375,7 @@ class LtiLab(Lab):
         self.operating_point(at)  # an unknown name is still an error
         if dt is None:
             return self.system
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ReglabError(f"dt must be a positive number of seconds; got {dt!r}") from None
-        if not math.isfinite(dt) or dt <= 0 or dt > 1e4:
-            raise ReglabError(f"dt must be a positive number of seconds up to 1e4; got {dt}")
+        dt = sample_time(dt, high=1e4)
         return control.c2d(self.system, dt, method="zoh")
 
     # --------------------------------------------------------------- dm_env
