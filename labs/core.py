@@ -531,18 +531,26 @@ class Lab(ABC):
             raise ReglabError(f"unknown scenario {name!r} for lab {self.name}; use one of {', '.join(self.scenarios)}")
         return self.scenarios[name]
 
+    def scenario_state(self, start: np.ndarray, scenario: Scenario) -> np.ndarray:
+        """A copy of ``start`` (one entry per lab state) with ``scenario.initial_state`` written in.
+
+        A state name the lab does not have is a ReglabError listing the ones it has.
+        """
+        state = np.array(start, dtype=float)
+        names = self.state_names
+        for key, value in scenario.initial_state.items():
+            if key not in names:
+                raise ReglabError(f"unknown state {key!r} in scenario {scenario.name}; use one of {', '.join(names)}")
+            state[names.index(key)] = value
+        return state
+
     def initial_physics_state(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(qpos, qvel, act)`` at the start of ``scenario``: the default operating point, then its initial_state."""
         m = self.model
         data = mujoco.MjData(m)
         point = next(iter(self.operating_points.values()))
         point.apply(m, data)
-        state = np.concatenate([data.qpos, data.qvel, data.act])
-        names = self.state_names
-        for key, value in scenario.initial_state.items():
-            if key not in names:
-                raise ReglabError(f"unknown state {key!r} in scenario {scenario.name}; use one of {', '.join(names)}")
-            state[names.index(key)] = value
+        state = self.scenario_state(np.concatenate([data.qpos, data.qvel, data.act]), scenario)
         nq, nv = m.nq, m.nv
         return state[:nq].copy(), state[nq : nq + nv].copy(), state[nq + nv :].copy()
 

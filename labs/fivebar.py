@@ -576,9 +576,7 @@ class FiveBarLab(Lab):
         L1, L2 = p["L1"], p["L2"]
         names = self.state_names
         given = dict(scenario.initial_state)
-        for key in given:
-            if key not in names:
-                raise ReglabError(f"unknown state {key!r} in scenario {scenario.name}; use one of {', '.join(names)}")
+        self.scenario_state(np.zeros(len(names)), scenario)  # refuses a state name the arm does not have
         default = self.operating_point(None).qpos
         v1 = float(given.get("v1", default[0] if default is not None else 0.0))
         v2 = float(given.get("v2", default[2] if default is not None else 0.0))

@@ -347,13 +347,8 @@ class LtiLab(Lab):
     def initial_physics_state(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x0, [], [])``: the first operating point's state, then the scenario's ``initial_state``."""
         point = next(iter(self.operating_points.values()))
-        state = np.array(getattr(point, "state", ()) or np.zeros(self.system.nstates), dtype=float)
-        names = self.state_names
-        for key, value in scenario.initial_state.items():
-            if key not in names:
-                raise ReglabError(f"unknown state {key!r} in scenario {scenario.name}; use one of {', '.join(names)}")
-            state[names.index(key)] = value
-        return state, np.zeros(0), np.zeros(0)
+        start = np.array(getattr(point, "state", ()) or np.zeros(self.system.nstates), dtype=float)
+        return self.scenario_state(start, scenario), np.zeros(0), np.zeros(0)
 
     def initial_control(self, scenario: Scenario) -> np.ndarray:
         """The input before the first sample: the first operating point's."""

@@ -234,3 +234,11 @@ def test_controller_whose_reset_raises():
 
     with pytest.raises(ControllerError, match=r"controller BadReset.reset raised KeyError: 'gains' at t = 0 s"):
         labs.run("pendulum", controller=BadReset(), duration=1.0)
+
+
+def test_scenario_naming_an_unknown_state_is_refused():
+    lab = labs.load_lab("pendulum")
+    base = lab.scenario("balance")
+    lab.scenarios["typo"] = labs.Scenario("typo", "", 1.0, base.reference, base.spec, {"thetta": 0.1})
+    with pytest.raises(ReglabError, match=r"unknown state 'thetta' in scenario typo; use one of theta, theta_dot"):
+        labs.run(lab, "typo")
