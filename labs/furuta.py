@@ -29,23 +29,71 @@ Parameter sets
     0.151 N m, the ratio of the QUBE-Servo 2's stall torque to its pendulum's
     (0.05 / 0.0152).
 ``qube-servo-2``
-    The Quanser QUBE-Servo 2 with its rotary pendulum module.  From Quanser's
-    published parameters (the QUBE-Servo 2 user manual's table and
-    ``qube2_rotpen_param.m``, reproduced in public repositories such as
-    github.com/weilunwc/rotary_pendulum): motor Rm = 8.4 ohm, kt = km = 0.042
-    N m/A, Lm = 1.16 mH, rotor inertia Jm = 4.0e-6 kg m^2, hub Jh = 0.6e-6
-    kg m^2 (the hub's 0.0106 kg has no other effect); arm 0.095 kg, Lr =
-    0.085 m, Jr = mr Lr^2 / 12 (Quanser's model uses it as the arm's inertia
-    about the pivot; reglab does too); pendulum 0.024 kg, Lp = 0.129 m,
-    Jp = mp Lp^2 / 12 about its centre.  Viscous damping Dr = 5e-4 and Dp =
-    2e-5 N m s/rad, the values "determined by experiment" in a public QUBE
-    Simulink initialization script; ``qube2_rotpen_param.m`` gives 1.5e-3 and
-    5e-4, but with Dp = 5e-4 the pendulum alone would have a damping ratio of
-    0.18 and lose half its amplitude within one swing, unlike the real one
-    (whose free swings Quanser's moment-of-inertia lab measures).  The
-    pendulum's inertia about its own axis is estimated for a solid aluminium
-    rod of its mass and length (radius 4.7 mm).  The input is the motor's
-    terminal voltage (V), within +-10 V.
+    The Quanser QUBE-Servo 2 with its rotary pendulum module.  Sources: [M]
+    the QUBE-Servo 2 user manual's system-parameter table (Quanser; the
+    Qube-Servo 3 user manual's Table 2.2, in github.com/quanser/
+    Quanser_Academic_Resources, repeats its hub, arm and pendulum rows);
+    [P] Quanser's QUBE-Servo 2 courseware file ``qube2_rotpen_param.m``
+    (copies in github.com/weilunwc/rotary_pendulum and
+    github.com/edwardwterry/ACSI_Lab_2); [S] a public QUBE Simulink
+    initialization script ("Quanser Qube system initialization": [M]'s
+    values "given by datasheet", damping "determined by experiment", and an
+    LQR model).  Motor [M, P, S]: Rm = 8.4 ohm, kt = km = 0.042 N m/A, Lm =
+    1.16 mH [M, S], rotor Jm = 4.0e-6 kg m^2 [M, S].  Hub [M]: 0.0106 kg
+    (no other effect: it turns about its own axis), radius 0.0111 m, Jh =
+    0.6e-6 kg m^2 (a disc's mh rh^2 / 2 = 0.65e-6).  Arm [M, P]: mr = 0.095
+    kg, Lr = 0.085 m, "pivot to end of metal rod"; its inertia about the
+    pivot Jr = mr Lr^2 / 3 = 2.29e-4 kg m^2, a uniform rod turning about its
+    end (not [P]'s mr Lr^2 / 12: see below).  Pendulum [M,
+    P]: mp = 0.024 kg, Lp = 0.129 m, Jp = mp Lp^2 / 12 about its centre [P].
+    g = 9.81 m/s^2 [P].  Viscous damping Dr = 5e-4 and Dp = 2e-5 N m s/rad
+    [S]; [P] gives 1.5e-3 and 5e-4, but with Dp = 5e-4 the pendulum alone
+    would have a damping ratio of 0.18 and lose half its amplitude within one
+    swing, unlike the real one (whose free swings Quanser's moment-of-inertia
+    lab measures).  The pendulum's inertia about its own axis, 2.6e-7 kg m^2,
+    is reglab's estimate for a solid aluminium rod of its mass and length
+    (radius 4.7 mm).  The input is the motor's terminal voltage (V), within
+    +-10 V ([M]'s recommended range; [S]'s limits).
+
+Quanser's linear model of the QUBE and reglab's
+-----------------------------------------------
+Quanser's QUBE-Servo 2 courseware linearizes the pendulum at the upright
+with ``J0 = Jr + mp Lr^2`` about the vertical, ``J_B = Jp + mp l^2`` about the
+hinge and ``Jt = J0 J_B - (mp Lr l)^2 = Jr Jp + mp l^2 Jr + Jp mp Lr^2``
+(reproduced in ACSI_Lab_2's ``QUBE2_ROTPEN_ABCD_eqns.m``; [S]'s gravity and
+input entries are its numbers), its angle alpha = -x2.  Given Quanser's arm
+inertia and without reglab's additions (below), reglab's
+:meth:`FurutaLab.balance_model` is that model exactly (to 2e-11): the 3D
+MuJoCo model and Quanser's equations agree (``tests/test_furuta.py``).
+
+Where reglab departs from it:
+
+- The arm's inertia.  [P] takes Jr = mr Lr^2 / 12, a rod's inertia about
+  its centre, but the arm turns about its end: a uniform rod has mr Lr^2 / 3
+  = 2.29e-4 kg m^2 there, the parallel-axis term mr (Lr/2)^2 = 1.72e-4 is
+  missing.  Quanser's later files have mr r^2 / 3 ([P]'s successor in
+  github.com/quanser/Quanser_Interactive_Labs_Resources, spawn_models/Qube3;
+  the Qube-Servo 3 courseware's ``qube3_rotpen_param.m``), but the model
+  they feed (the Qube-Servo 3 concept review "Pendulum State Space Model" in
+  Quanser_Academic_Resources' 4_concept_reviews, ``Jt = Jr Jp - mp^2 l^2
+  r^2`` with Jp about the hinge) drops the pendulum's mass at the arm's end,
+  mp Lr^2 = 1.73e-4, instead: both of Quanser's models have J0 = 2.3e-4
+  kg m^2 where the arm and pendulum as described give 4.02e-4.  reglab takes
+  mr Lr^2 / 3 and keeps mp Lr^2, as the MJCF's bodies do by themselves.
+- Three inertias about the vertical that Quanser's model leaves out: the
+  rotor Jm, the hub Jh and the pendulum about its own axis, 4.86e-6 kg m^2
+  in all (1.2 % of reglab's J0).
+- The damping: [S]'s, not [P]'s (above).
+
+Together, in Quanser's states: reglab's J0 is 4.07e-4 kg m^2 against
+Quanser's 2.31e-4 (+77 %), its Jt 3.69e-8 against 1.34e-8 kg^2 m^4, its
+gravity and input entries (A32, A42, B3, B4) 54.18, 167.6, 18.05, 17.84
+against Quanser's 149.3, 261.6, 49.73, 49.15; the unstable pole is at 12.49
+against 14.46 1/s.  The heavier arm is what the controller's weights are
+tuned for: the thesis's weights on the arm (q_arm = 0.1, q_arm_rate = 0.01)
+and q_input = 4 keep the catch within 10 V in all 30 variations of
+``reglab check furuta --params qube-servo-2`` with seeds 0, 1 and 2, and the
+``balance`` push is 0.006 N m, about 7 degrees of tip.
 
 The QUBE's motor: ``reglab.dcmotor`` (or MuJoCo's native ``<dcmotor>``)
 -----------------------------------------------------------------------
@@ -130,12 +178,13 @@ Scenarios and their spec (reglab's choice)
     balance (the supervisor stays there to the end), within five periods of
     the hanging pendulum's small swings about B (8.2 s under ``thesis``,
     2.9 s under ``qube-servo-2``), so a swing-up that needs many more swings
-    fails.  Measured: 2.5 s and 1.0 s; at most 2.9 s over 81 variations of
+    fails.  Measured: 2.5 s and 1.1 s; at most 2.9 s over 81 variations of
     the thesis set (pendulum mass +-20 %, arm inertia -22 % to +27 %, input limit 0.3 to
-    0.8 N m, controllerswitchvalue 0.1 to 0.3 rad) and at most 1.5 s over 18
+    0.8 N m, controllerswitchvalue 0.1 to 0.3 rad) and at most 2.2 s over 18
     of the QUBE's (pendulum mass +-17 %, arm inertia -30 % to +40 %, arm
-    damping up to Quanser's 1.5e-3); with ten times the QUBE's pendulum
-    damping, 8 of those 18 fail.  Then ``upright_hold``, the final stretch with
+    damping up to Quanser's 1.5e-3, the controller told them); with ten
+    times the QUBE's pendulum damping, 3 of those 18 fail (the heaviest
+    pendulum with Quanser's arm damping: it is never caught).  Then ``upright_hold``, the final stretch with
     |x2| < 3 degrees, at least 5 s (the run lasts 7.5 s past the capture
     bound); ``peak_command``, the largest |commanded input| (before the
     actuator's clamp; the bang-bang swing-up commands exactly the limit),
@@ -143,7 +192,7 @@ Scenarios and their spec (reglab's choice)
 ``balance``
     Start 0.05 rad from upright at rest, push the pendulum with a torque
     pulse on its hinge at t = 1 s for 0.1 s (``push``: it tips the pendulum
-    about 5 degrees under ``thesis``, 12 under ``qube-servo-2``), keep it up.
+    about 5 degrees under ``thesis``, 7 under ``qube-servo-2``), keep it up.
     Spec: caught at once (``capture_time`` <= 0.1 s), no fall (``falls`` = 0),
     ``upright_hold`` at least 5 s, ``peak_command`` within the limit.
 """
@@ -380,7 +429,7 @@ class FurutaLab(Lab[FurutaParameters]):
         "qube-servo-2": {
             "arm_mass": QUBE_MR,
             "arm_length": QUBE_LR,
-            "arm_inertia": QUBE_MR * QUBE_LR**2 / 12,
+            "arm_inertia": QUBE_MR * QUBE_LR**2 / 3,
             "pendulum_mass": QUBE_MP,
             "pendulum_length": QUBE_LP,
             "pendulum_inertia": QUBE_MP * QUBE_LP**2 / 12,
@@ -396,10 +445,8 @@ class FurutaLab(Lab[FurutaParameters]):
             "input_limit": 10.0,
             "timestep": 1e-4,
             "control_period": 0.002,
-            "q_arm": 1.0,
-            "q_arm_rate": 0.1,
-            "q_input": 1.0,
-            "push": 0.008,
+            "q_input": 4.0,
+            "push": 0.006,
         },
     }
     default_parameter_set = "thesis"
@@ -736,7 +783,7 @@ class FurutaLab(Lab[FurutaParameters]):
             ),
             # Thesis chapter 4: released 0.05 rad from hanging, input held at zero, beside the linearization.
             # The free arm swings in reaction, so the linear model holds less far than for a plain pendulum:
-            # 10 % up to 0.11 rad on the thesis's set (the arm is light), 0.33 rad on the QUBE.
+            # 10 % up to 0.11 rad on the thesis's set (the arm is light), 0.31 rad on the QUBE.
             "linear-vs-nonlinear": comparison_scenario(
                 self,
                 operating_point="hanging",

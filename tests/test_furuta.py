@@ -184,6 +184,100 @@ def test_qube_motor_is_the_dc_motor_ode(motor):
     assert np.abs(reduced.B.ravel() - B).max() / np.abs(B).max() < 1e-9
 
 
+# ------------------------------------------------------------------ Quanser's model of the QUBE-Servo 2
+# Quanser's published values, typed in here (not read from the lab): the QUBE-Servo 2 user manual's parameter
+# table (motor, hub, arm, pendulum; the Qube-Servo 3 manual's Table 2.2 repeats the hub, arm and pendulum) and
+# Quanser's QUBE-Servo 2 parameter file qube2_rotpen_param.m, which takes the arm's inertia as Mr Lr^2 / 12
+# and the pendulum's as Mp Lp^2 / 12 about its centre.  Sources: the lab's docstring.
+Q_RM, Q_KT, Q_KM = 8.4, 0.042, 0.042  # ohm, N m/A, V s/rad
+Q_MR, Q_LR, Q_MP, Q_LP, Q_G = 0.095, 0.085, 0.024, 0.129, 9.81  # kg, m, kg, m, m/s^2
+Q_JM, Q_JH = 4.0e-6, 0.6e-6  # rotor and hub, kg m^2 (in the manual, not in Quanser's pendulum model)
+Q_JR, Q_JP = Q_MR * Q_LR**2 / 12, Q_MP * Q_LP**2 / 12  # kg m^2, as qube2_rotpen_param.m has them
+#: Quanser's damping in that file, and reglab's (the QUBE initialization script's "determined by experiment").
+Q_DR, Q_DP, REGLAB_DR, REGLAB_DP = 1.5e-3, 5e-4, 5e-4, 2e-5  # N m s/rad
+
+
+def quanser_rotpen_upright(Jr: float, Jp: float, Dr: float, Dp: float):
+    """Quanser's QUBE-Servo 2 linear model at the upright with the voltage input: ``(A, B, Jt)``.
+
+    The courseware's formulas (as in its QUBE2_ROTPEN_ABCD_eqns.m): states (theta, alpha, theta', alpha'),
+    alpha from upright counter-clockwise (reglab's x2 is -alpha), Jr the arm's inertia, Jp the pendulum's about
+    its centre, then the motor's torque kt (V - km theta') / Rm.
+    """
+    mp, Lr, lp, g = Q_MP, Q_LR, Q_LP / 2, Q_G
+    Jt = Jr * Jp + mp * lp**2 * Jr + Jp * mp * Lr**2
+    A = np.array(
+        [
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0, mp**2 * lp**2 * Lr * g / Jt, -Dr * (Jp + mp * lp**2) / Jt, -mp * lp * Lr * Dp / Jt],
+            [0.0, mp * g * lp * (Jr + mp * Lr**2) / Jt, -mp * lp * Lr * Dr / Jt, -Dp * (Jr + mp * Lr**2) / Jt],
+        ]
+    )
+    B = np.array([0.0, 0.0, (Jp + mp * lp**2) / Jt, mp * lp * Lr / Jt])
+    # The back-emf adds kt km / Rm to the arm's damping; then the input is the voltage (torque kt / Rm per volt).
+    A[2:, 2] -= Q_KT * Q_KM / Q_RM * B[2:]
+    return A, Q_KT / Q_RM * B, Jt
+
+
+def qube_upright_in_quanser_states(lab: FurutaLab):
+    """The lab's design model (MuJoCo's linearization, current residualized) with x2 -> alpha = -x2."""
+    T = np.diag([1.0, -1.0, 1.0, -1.0])
+    plant = lab.balance_model()
+    return T @ plant.A @ T, T @ plant.B.ravel()
+
+
+def test_qube_is_quanser_linear_model_once_the_deliberate_differences_are_removed():
+    # Given Quanser's arm inertia and damping, without the rotor and hub (column_inertia) and the pendulum's
+    # inertia about its own axis, MuJoCo's 3D model is Quanser's linear model exactly (to the central differences'
+    # round-off).
+    lab = lab_for(
+        "qube-servo-2",
+        arm_inertia=Q_JR,
+        column_inertia=0.0,
+        pendulum_axial_inertia=0.0,
+        arm_damping=Q_DR,
+        pendulum_damping=Q_DP,
+    )
+    A, B = qube_upright_in_quanser_states(lab)
+    A_q, B_q, _ = quanser_rotpen_upright(Q_JR, Q_JP, Q_DR, Q_DP)
+    assert np.abs(A - A_q).max() / np.abs(A_q).max() < 1e-9
+    assert np.abs(B - B_q).max() / np.abs(B_q).max() < 1e-9
+    # The damping-free entries as published, to their 4 decimals, in the public QUBE initialization script
+    # reglab takes its damping from (its LQR model: Jr = Mr Lr^2 / 12, states theta, theta', alpha, alpha').
+    assert (A[2, 1], A[3, 1], B[2], B[3]) == pytest.approx((149.2751, 261.6091, 49.7275, 49.1493), abs=6e-5)
+
+
+def test_qube_differs_from_quanser_by_the_arm_about_its_end_and_the_inertia_it_adds():
+    lab = lab_for("qube-servo-2")
+    A, B = qube_upright_in_quanser_states(lab)
+    # The arm turns about its end: a uniform rod's inertia there is its centre's plus the parallel-axis term.
+    arm = Q_MR * Q_LR**2 / 12 + Q_MR * (Q_LR / 2) ** 2
+    assert arm == pytest.approx(Q_MR * Q_LR**2 / 3, rel=1e-12)
+    # What reglab adds about the vertical: rotor Jm and hub Jh (the manual's), and the pendulum about its own
+    # axis (a solid aluminium rod of the pendulum's mass and length: reglab's estimate).
+    radius = math.sqrt(Q_MP / (2700.0 * math.pi * Q_LP))
+    added = Q_JM + Q_JH + Q_MP * radius**2 / 2  # 4.86e-6 kg m^2
+    assert added == pytest.approx(4.86e-6, abs=5e-9)
+    # With that arm and those additions (and reglab's damping), Quanser's formulas give reglab's model exactly.
+    A_q, B_q, Jt = quanser_rotpen_upright(arm + added, Q_JP, REGLAB_DR, REGLAB_DP)
+    assert np.abs(A - A_q).max() / np.abs(A_q).max() < 1e-9
+    assert np.abs(B - B_q).max() / np.abs(B_q).max() < 1e-9
+    J0 = arm + added + Q_MP * Q_LR**2
+    assert (J0, Jt) == pytest.approx((4.071e-4, 3.688e-8), rel=2e-4)  # the lab page's table
+    # Against Quanser's QUBE-Servo 2 model (its Jr = Mr Lr^2 / 12, no additions), as the lab page states.
+    A_p, B_p, Jt_p = quanser_rotpen_upright(Q_JR, Q_JP, REGLAB_DR, REGLAB_DP)
+    assert Q_JR + Q_MP * Q_LR**2 == pytest.approx(2.306e-4, rel=2e-4)
+    assert Jt / Jt_p == pytest.approx(2.75, abs=0.005)
+    assert (A[2, 1], A[3, 1], B[2], B[3]) == pytest.approx((54.18, 167.62, 18.05, 17.84), abs=0.006)
+    assert (A_p[2, 1], A_p[3, 1], B_p[2], B_p[3]) == pytest.approx((149.28, 261.61, 49.73, 49.15), abs=0.006)
+    unstable, unstable_p = max(np.linalg.eigvals(A).real), max(np.linalg.eigvals(A_p).real)
+    assert (unstable, unstable_p) == pytest.approx((12.49, 14.46), abs=0.006)
+    # The arm's time constant under the motor's back-emf and the bearing: 0.57 s, against Quanser's 0.32 s.
+    arm_damping = REGLAB_DR + Q_KT * Q_KM / Q_RM
+    assert (J0 / arm_damping, (Q_JR + Q_MP * Q_LR**2) / arm_damping) == pytest.approx((0.573, 0.325), abs=5e-4)
+
+
 # ------------------------------------------------------------------ energies
 @pytest.mark.parametrize("params", SETS)
 def test_energies_from_the_state_match_mujoco_and_the_controller_model(params):
@@ -502,9 +596,9 @@ def test_bad_controller_arguments_are_refused():
         LinearStateFeedback([[1.0] * 4], wrap=(4,))
 
 
-@pytest.mark.parametrize(("params", "limit"), [("thesis", 0.112), ("qube-servo-2", 0.333)])
+@pytest.mark.parametrize(("params", "limit"), [("thesis", 0.112), ("qube-servo-2", 0.308)])
 def test_linear_vs_nonlinear_about_hanging(params, limit):
-    # The linear model about hanging holds (10 %) to about 0.11 rad on the thesis's light arm, 0.33 rad on the
+    # The linear model about hanging holds (10 %) to about 0.11 rad on the thesis's light arm, 0.31 rad on the
     # QUBE; the error at small amplitude is second order (the swing is symmetric about hanging).
     result = reglab.run("furuta", "linear-vs-nonlinear", params=params)
     assert result.passed, result.table()

@@ -42,7 +42,7 @@ class MySwingUp:
         self.mgl = lab.pendulum_mgl  # m3 g l3
         self.Er = 2.0 * self.mgl  # J: upright at rest, measured from hanging at rest
         # Which energy to pump: "available" if the arm keeps its momentum over a swing (the frictionless thesis
-        # arm), "pendulum" (its own) if friction and the motor's back-emf stop it sooner (the QUBE: 0.33 s against
+        # arm), "pendulum" (its own) if friction and the motor's back-emf stop it sooner (the QUBE: 0.57 s against
         # a 0.59 s swing).  The same choice as the lab's own, p.swingup_energy, on both sets.
         damping = p.arm_damping  # N m s/rad
         if p.drive == "dcmotor":
