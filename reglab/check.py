@@ -26,6 +26,7 @@ from reglab.checks import number
 from reglab.checks import seed as as_seed
 from reglab.errors import ControllerError, DivergenceError, ReglabError
 from reglab.lab import Lab, Variations
+from reglab.threads import with_one_blas_thread
 
 __all__ = ["CheckResult", "RowSummary", "Variation", "Variations", "check", "draw_variations"]
 
@@ -193,6 +194,7 @@ class CheckResult:
         }
 
 
+@with_one_blas_thread
 def check(
     lab: str | Lab,
     controller: Any = None,

@@ -573,7 +573,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "demo": _cmd_demo,
     }
     try:
-        return commands[args.command](args)
+        from reglab.threads import one_blas_thread
+
+        with one_blas_thread():
+            return commands[args.command](args)
     except ReglabError as exc:
         if getattr(args, "traceback", False):
             traceback.print_exception(exc.original or exc, file=sys.stderr)

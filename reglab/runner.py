@@ -38,6 +38,7 @@ from reglab.lab import Lab
 from reglab.plant import PlantError
 from reglab.scenario import Episode, Scenario
 from reglab.spec import SpecRow, json_number
+from reglab.threads import with_one_blas_thread
 from reglab.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -499,6 +500,7 @@ def true_plant(nominal: Lab, plant: Mapping[str, Any]) -> Lab:
     return type(nominal)(nominal.parameter_set, {**nominal.params.as_dict(), **plant})
 
 
+@with_one_blas_thread
 def run(
     lab: str | Lab,
     scenario: str | None = None,
