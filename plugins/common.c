@@ -169,6 +169,36 @@ void reglab_copy_plugin_data(mjData* dest, const mjData* src, int instance, size
   memcpy(to, from, size);
 }
 
+static int config_text(const mjModel* m, int instance, const char** text) {
+  int start = m->plugin_attradr[instance];
+  int end = instance + 1 < m->nplugin ? m->plugin_attradr[instance + 1] : (int)m->npluginattr;
+  *text = m->plugin_attr + start;
+  return end - start;
+}
+
+int reglab_config_source_set(ReglabConfigSource* source, const mjModel* m, int instance, const char* plugin) {
+  const char* text;
+  int size = config_text(m, instance, &text);
+  if (size < 0 || size > REGLAB_CONFIG_TEXT_MAX) {
+    mju_warning("%s: its config text is %d bytes long; at most %d are accepted", plugin, size,
+                REGLAB_CONFIG_TEXT_MAX);
+    return -1;
+  }
+  source->model = m;
+  source->size = size;
+  memcpy(source->text, text, size);
+  return 0;
+}
+
+int reglab_config_source_is(const ReglabConfigSource* source, const mjModel* m, int instance) {
+  if (source->model != m) {
+    return 0;
+  }
+  const char* text;
+  int size = config_text(m, instance, &text);
+  return size == source->size && memcmp(text, source->text, size) == 0;
+}
+
 int reglab_instance_actuators(const mjModel* m, int instance, int* ids, int max) {
   int count = 0;
   for (int i = 0; i < m->nu; i++) {

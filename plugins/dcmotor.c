@@ -19,20 +19,18 @@ typedef struct {
   mjtNum R, L, K;
   int actuator;
   int actadr;
+  int bad;                    // the model's config was refused: act_dot and force are NaN
+  ReglabConfigSource source;  // the model this block was configured from
 } DcMotor;
 
 static const char* kAttributes[] = {"resistance", "inductance", "motorconst"};
 
 static int dcmotor_nstate(const mjModel* m, int instance) { return 0; }
 
-static int dcmotor_init(const mjModel* m, mjData* d, int instance) {
-  if (!reglab_version_ok(PLUGIN_NAME)) {
-    return -1;
-  }
-  DcMotor motor;
-  if (reglab_config_number(m, instance, PLUGIN_NAME, "resistance", 0, INFINITY, 1, &motor.R) ||
-      reglab_config_number(m, instance, PLUGIN_NAME, "inductance", 0, INFINITY, 1, &motor.L) ||
-      reglab_config_number(m, instance, PLUGIN_NAME, "motorconst", 0, INFINITY, 0, &motor.K)) {
+static int dcmotor_configure(const mjModel* m, int instance, DcMotor* motor) {
+  if (reglab_config_number(m, instance, PLUGIN_NAME, "resistance", 0, INFINITY, 1, &motor->R) ||
+      reglab_config_number(m, instance, PLUGIN_NAME, "inductance", 0, INFINITY, 1, &motor->L) ||
+      reglab_config_number(m, instance, PLUGIN_NAME, "motorconst", 0, INFINITY, 0, &motor->K)) {
     return -1;
   }
   int ids[1];
@@ -41,18 +39,44 @@ static int dcmotor_init(const mjModel* m, mjData* d, int instance) {
     mju_warning(PLUGIN_NAME ": one instance drives exactly one actuator; found %d", count);
     return -1;
   }
-  motor.actuator = ids[0];
-  if (m->actuator_dyntype[motor.actuator] != mjDYN_NONE) {
+  if (m->actuator_dyntype[ids[0]] != mjDYN_NONE) {
     mju_warning(PLUGIN_NAME ": the actuator must have dyntype 'none' (the plugin owns its act entry)");
     return -1;
   }
-  if (m->actuator_actnum[motor.actuator] != 1) {
-    mju_warning(PLUGIN_NAME ": actdim must be 1 (the armature current); got %d",
-                m->actuator_actnum[motor.actuator]);
+  if (m->actuator_actnum[ids[0]] != 1) {
+    mju_warning(PLUGIN_NAME ": actdim must be 1 (the armature current); got %d", m->actuator_actnum[ids[0]]);
     return -1;
   }
-  motor.actadr = m->actuator_actadr[motor.actuator];
+  motor->actuator = ids[0];
+  motor->actadr = m->actuator_actadr[ids[0]];
+  motor->bad = 0;
+  return reglab_config_source_set(&motor->source, m, instance, PLUGIN_NAME);
+}
+
+static int dcmotor_init(const mjModel* m, mjData* d, int instance) {
+  if (!reglab_version_ok(PLUGIN_NAME)) {
+    return -1;
+  }
+  DcMotor motor;
+  if (dcmotor_configure(m, instance, &motor)) {
+    return -1;
+  }
   return reglab_store_plugin_data(d, instance, &motor, sizeof(motor), PLUGIN_NAME);
+}
+
+// The block, configured from the model being stepped (see ReglabConfigSource);
+// NULL when that model's config is refused (said once per model, by a warning).
+static const DcMotor* dcmotor_for(const mjModel* m, mjData* d, int instance) {
+  DcMotor* motor = (DcMotor*)d->plugin_data[instance];
+  if (!reglab_config_source_is(&motor->source, m, instance)) {
+    if (dcmotor_configure(m, instance, motor)) {
+      motor->bad = 1;
+      if (reglab_config_source_set(&motor->source, m, instance, PLUGIN_NAME)) {
+        motor->source.size = -1;  // never matches: try again, and warn again, next time
+      }
+    }
+  }
+  return motor->bad ? NULL : motor;
 }
 
 static void dcmotor_destroy(mjData* d, int instance) { reglab_free_plugin_data(d, instance); }
@@ -64,7 +88,11 @@ static void dcmotor_copy(mjData* dest, const mjModel* m, const mjData* src, int 
 static void dcmotor_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {}
 
 static void dcmotor_act_dot(const mjModel* m, mjData* d, int instance) {
-  const DcMotor* motor = (const DcMotor*)d->plugin_data[instance];
+  const DcMotor* motor = dcmotor_for(m, d, instance);
+  if (!motor) {
+    d->act_dot[((const DcMotor*)d->plugin_data[instance])->actadr] = NAN;  // MuJoCo's instability check stops
+    return;
+  }
   mjtNum V;
   reglab_read_controls(m, d, &motor->actuator, 1, &V);
   mjtNum i = d->act[motor->actadr];
@@ -73,7 +101,10 @@ static void dcmotor_act_dot(const mjModel* m, mjData* d, int instance) {
 }
 
 static void dcmotor_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
-  const DcMotor* motor = (const DcMotor*)d->plugin_data[instance];
+  const DcMotor* motor = dcmotor_for(m, d, instance);
+  if (!motor) {
+    return;  // act_dot is NaN
+  }
   d->actuator_force[motor->actuator] = motor->K * d->act[motor->actadr];
 }
 

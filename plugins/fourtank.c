@@ -30,6 +30,8 @@ typedef struct {
   mjtNum g;          // gravitational acceleration
   int pump[2];       // actuator ids of pump 1 and pump 2
   int actadr;        // first of the four levels in mjData.act
+  int bad;           // the model's config was refused: act_dot and force are NaN
+  ReglabConfigSource source;  // the model this block was configured from
 } FourTank;
 
 static const char* kAttributes[] = {"A1", "A2", "A3", "A4", "a1", "a2", "a3",
@@ -76,7 +78,23 @@ static int fourtank_configure(const mjModel* m, int instance, FourTank* t) {
                 "(declare the two actuators next to each other)");
     return -1;
   }
-  return 0;
+  t->bad = 0;
+  return reglab_config_source_set(&t->source, m, instance, PLUGIN_NAME);
+}
+
+// The block, configured from the model being stepped (see ReglabConfigSource);
+// NULL when that model's config is refused (said once per model, by a warning).
+static const FourTank* fourtank_for(const mjModel* m, mjData* d, int instance) {
+  FourTank* t = (FourTank*)d->plugin_data[instance];
+  if (!reglab_config_source_is(&t->source, m, instance)) {
+    if (fourtank_configure(m, instance, t)) {
+      t->bad = 1;
+      if (reglab_config_source_set(&t->source, m, instance, PLUGIN_NAME)) {
+        t->source.size = -1;  // never matches: try again, and warn again, next time
+      }
+    }
+  }
+  return t->bad ? NULL : t;
 }
 
 static int fourtank_init(const mjModel* m, mjData* d, int instance) {
@@ -99,7 +117,14 @@ static void fourtank_copy(mjData* dest, const mjModel* m, const mjData* src, int
 static void fourtank_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {}
 
 static void fourtank_act_dot(const mjModel* m, mjData* d, int instance) {
-  const FourTank* t = (const FourTank*)d->plugin_data[instance];
+  const FourTank* t = fourtank_for(m, d, instance);
+  if (!t) {
+    const FourTank* stale = (const FourTank*)d->plugin_data[instance];
+    for (int i = 0; i < 4; i++) {
+      d->act_dot[stale->actadr + i] = NAN;  // MuJoCo's instability check then stops the run
+    }
+    return;
+  }
   const mjtNum* x = d->act + t->actadr;
   mjtNum* dx = d->act_dot + t->actadr;
   mjtNum q[4];
@@ -122,7 +147,10 @@ static void fourtank_act_dot(const mjModel* m, mjData* d, int instance) {
 }
 
 static void fourtank_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
-  const FourTank* t = (const FourTank*)d->plugin_data[instance];
+  const FourTank* t = fourtank_for(m, d, instance);
+  if (!t) {
+    return;  // act_dot is NaN
+  }
   mjtNum u[2];
   reglab_read_controls(m, d, t->pump, 2, u);
   for (int j = 0; j < 2; j++) {
@@ -131,7 +159,10 @@ static void fourtank_compute(const mjModel* m, mjData* d, int instance, int capa
 }
 
 static void fourtank_advance(const mjModel* m, mjData* d, int instance) {
-  const FourTank* t = (const FourTank*)d->plugin_data[instance];
+  const FourTank* t = fourtank_for(m, d, instance);
+  if (!t) {
+    return;
+  }
   mjtNum* x = d->act + t->actadr;
   for (int i = 0; i < 4; i++) {
     if (!(x[i] > 0)) {

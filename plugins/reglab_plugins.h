@@ -54,6 +54,27 @@ int reglab_store_plugin_data(mjData* d, int instance, const void* config, size_t
 void reglab_free_plugin_data(mjData* d, int instance);
 void reglab_copy_plugin_data(mjData* dest, const mjData* src, int instance, size_t size, const char* plugin);
 
+// Which model's config a block of plugin data was made from.  MuJoCo makes the
+// block once per mjData (init), from the model the mjData was made for; but an
+// mjData may later be stepped with another model of the same structure:
+// mujoco.batch.Batch.set_models() and mujoco.rollout step one mjData per member
+// with each member's own model.  A plugin therefore checks, before it uses its
+// block, that the block was made from the model it is handed (the same model
+// and the same config text) and reconfigures from that model when not.
+#define REGLAB_CONFIG_TEXT_MAX 1024
+typedef struct {
+  const mjModel* model;  // the model the block was configured from
+  int size;              // bytes of its config text
+  char text[REGLAB_CONFIG_TEXT_MAX];  // the instance's config attributes, as stored in the model
+} ReglabConfigSource;
+
+// Record m's config of instance in *source; returns -1 after a warning when
+// the config text is longer than REGLAB_CONFIG_TEXT_MAX.
+int reglab_config_source_set(ReglabConfigSource* source, const mjModel* m, int instance, const char* plugin);
+// 1 when *source was recorded from m's config of instance (same model, same
+// text: a model freed and another made at its address is caught by the text).
+int reglab_config_source_is(const ReglabConfigSource* source, const mjModel* m, int instance);
+
 void reglab_register_fourtank(void);
 void reglab_register_dcmotor(void);
 
