@@ -17,6 +17,7 @@ The pieces, in the order a run uses them: :func:`reglab.connection.make_controll
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import os
@@ -35,7 +36,7 @@ from reglab.connection import Connection, connect, design_report, make_controlle
 from reglab.controllers.base import as_jsonable
 from reglab.errors import ControllerError, DivergenceError, ReglabError, code_location
 from reglab.lab import Lab
-from reglab.plant import PlantError
+from reglab.plant import Plant, PlantError
 from reglab.scenario import Episode, Scenario
 from reglab.spec import SpecRow, json_number
 from reglab.threads import with_one_blas_thread
@@ -130,6 +131,7 @@ class _ClosedLoop:
         recorder: Recorder | None,
         progress: bool,
         flush_every: int,
+        plant: Plant | None = None,
     ):
         self.lab, self.connection, self.episode = lab, connection, episode
         self.recorder, self.flush_every = recorder, flush_every
@@ -147,7 +149,7 @@ class _ClosedLoop:
         self.low = np.array([s.low for s in lab.states])
         self.high = np.array([s.high for s in lab.states])
         self.input_low, self.input_high = lab.input_limits
-        self.plant = lab.make_plant()
+        self.plant = lab.make_plant() if plant is None else plant
         self.events = episode.disturbance_schedule(self.plant)
         self.progress = _Progress(f"{lab.name}/{episode.scenario.name}", episode.duration, progress)
         self.flushed = self.checked = 0
@@ -243,48 +245,58 @@ class _ClosedLoop:
             except (Exception, SystemExit) as exc:
                 self.controller_failed(exc, 0.0, 0, "reset")
 
+    def prepare(self) -> None:
+        """What :meth:`control` reads every sample, looked up once."""
+        connection = self.connection
+        self._times = self.traj.time.tolist()
+        self._y_view, self._r_view = self.Y.view(), self.R.view()
+        self._y_view.flags.writeable = self._r_view.flags.writeable = False
+        self._rewrite = connection.input_index is not None or self.lab.input_offsets is not None
+        self._recorded = self.E is not None or self.S is not None
+        self._shape, self._scalar = (connection.n_returned,), connection.n_returned == 1
+        self._step = connection.controller.step
+
+    def control(self, i: int) -> np.ndarray:
+        """Sample ``i``: read the state and the outputs, step the controller, check and store its inputs."""
+        X, Y, R, plant, connection = self.X, self.Y, self.R, self.plant, self.connection
+        plant.read_state(X[i])
+        plant.read_outputs(Y[i], self.episode.noise[i], X[i])
+        t = self._times[i]
+        out_index, ref_index = connection.output_index, connection.reference_index
+        try:
+            u = self._step(
+                t,
+                self._y_view[i] if out_index is None else Y[i, out_index],
+                self._r_view[i] if ref_index is None else R[i, ref_index],
+            )
+        except (Exception, SystemExit) as exc:
+            self.controller_failed(exc, t, i)
+        # What a controller returns is checked in full only when it is not plainly its inputs.
+        if type(u) is np.ndarray and u.dtype == np.float64 and u.shape == self._shape:
+            pass
+        elif self._scalar and type(u) is float:
+            u = np.array((u,))
+        else:
+            u = self.as_inputs(u, t, i)
+        if not np.isfinite(u).all():  # not u @ u: a huge finite value (1e200) would overflow it
+            self.non_finite(u, t, i)
+        if self._rewrite:
+            u = self.lab_inputs(u)
+        self.U[i] = u
+        if self._recorded:
+            self.record_controller(i, t)
+        return u
+
     def run(self) -> Trajectory:
         """Sample, control, hold, step: ``n_samples`` times; the trajectory (or a DivergenceError, ControllerError)."""
         self.start()
-        connection, plant = self.connection, self.plant
-        X, U, Y, R = self.X, self.U, self.Y, self.R
-        n, k = self.episode.n_samples, connection.nstep
-        times, noise, events = self.traj.time.tolist(), self.episode.noise, self.events
-        y_view, r_view = Y.view(), R.view()
-        y_view.flags.writeable = r_view.flags.writeable = False
-        out_index, ref_index = connection.output_index, connection.reference_index
-        rewrite = connection.input_index is not None or self.lab.input_offsets is not None
-        recorded = self.E is not None or self.S is not None
-        shape, scalar = (connection.n_returned,), connection.n_returned == 1
-        f64, ndarray, step, isfinite = np.dtype(np.float64), np.ndarray, connection.controller.step, np.isfinite
+        self.prepare()
+        plant, control, events = self.plant, self.control, self.events
+        n, k, times = self.episode.n_samples, self.connection.nstep, self._times
         i = 0
         try:
             for i in range(n):
-                plant.read_state(X[i])
-                plant.read_outputs(Y[i], noise[i], X[i])
-                t = times[i]
-                try:
-                    u = step(
-                        t,
-                        y_view[i] if out_index is None else Y[i, out_index],
-                        r_view[i] if ref_index is None else R[i, ref_index],
-                    )
-                except (Exception, SystemExit) as exc:
-                    self.controller_failed(exc, t, i)
-                # What a controller returns is checked in full only when it is not plainly its inputs.
-                if type(u) is ndarray and u.dtype is f64 and u.shape == shape:
-                    pass
-                elif scalar and type(u) is float:
-                    u = np.array((u,))
-                else:
-                    u = self.as_inputs(u, t, i)
-                if not isfinite(u).all():  # not u @ u: a huge finite value (1e200) would overflow it
-                    self.non_finite(u, t, i)
-                if rewrite:
-                    u = self.lab_inputs(u)
-                U[i] = u
-                if recorded:
-                    self.record_controller(i, t)
+                u = control(i)
                 if i == n - 1:
                     break
                 for channel, value in events.get(i, ()):
@@ -500,6 +512,122 @@ def true_plant(nominal: Lab, plant: Mapping[str, Any]) -> Lab:
     return type(nominal)(nominal.parameter_set, {**nominal.params.as_dict(), **plant})
 
 
+@dataclass
+class RunSetup:
+    """One run, made and checked before anything is simulated: what :func:`prepare` returns."""
+
+    nominal: Lab  #: the lab as the controller is told it
+    lab: Lab  #: the lab as simulated (the true plant)
+    scenario: Scenario
+    controller: Any
+    connection: Connection
+    episode: Episode
+    initial: dict[str, float]
+
+    def judge(self, traj: Trajectory) -> tuple[dict[str, float], list[SpecRow]]:
+        """The scenario's metrics of ``traj`` and its spec's rows (a run cut short is not judged)."""
+        lab, scen, episode = self.lab, self.scenario, self.episode
+        metrics = scen.metrics(lab, traj, episode)
+        definitions = scen.metric_definitions(lab)
+        missing = {m.name for m in definitions} ^ set(metrics)
+        if missing:
+            raise RuntimeError(
+                f"lab {lab.name}, scenario {scen.name}: the metrics computed and declared differ in "
+                f"{', '.join(sorted(missing))}"
+            )
+        rows = scen.spec.evaluate(metrics, definitions, set(traj.keys()))
+        dur = episode.duration
+        if dur < scen.duration * (1 - 1e-9):
+            # The spec judges the whole scenario: a run cut short measures something else, and must not pass.
+            note = f"not judged: the run stopped at {dur:g} s, before the scenario's end at {scen.duration:g} s"
+            rows = [dataclasses.replace(row, passed=False, note=note) for row in rows]
+        return metrics, rows
+
+
+class SetupCache:
+    """Labs and the labs' own controllers made once for many runs of one lab (the sweeps' setup).
+
+    A lab is keyed by its parameter set and values, the true plant by those and its own values, and a
+    lab's own controller by its nominal lab and the initial states; each run gets a deep copy of the
+    cached controller (fresh, as if just designed: it is reset before the run).  A controller of the
+    user's (a class or ``FILE:CLASS``) is made anew for every run: its constructor is theirs.
+    """
+
+    def __init__(self) -> None:
+        self._store: dict[Any, Any] = {}
+        self.hits = self.misses = 0
+
+    def get(self, key: Any, make: Callable[[], Any]) -> Any:
+        try:
+            value = self._store[key]
+        except KeyError:
+            self.misses += 1
+            value = self._store[key] = make()
+        else:
+            self.hits += 1
+        return value
+
+
+def _frozen(values: Mapping[str, Any] | None) -> tuple[tuple[str, str], ...]:
+    return tuple(sorted((str(k), repr(v)) for k, v in (values or {}).items()))
+
+
+def prepare(
+    lab: str | Lab,
+    scenario: str | None = None,
+    params: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    seed: int = 0,
+    duration: float | None = None,
+    controller: Any = None,
+    plant: Mapping[str, Any] | None = None,
+    initial: Mapping[str, float] | None = None,
+    cache: SetupCache | None = None,
+) -> RunSetup:
+    """Everything :func:`run` makes and checks before it simulates (its arguments, its errors).
+
+    With a ``cache`` (and a lab given by name), labs and the lab's own controllers are reused across
+    calls (:class:`SetupCache`).
+    """
+    from reglab.registry import as_lab
+
+    cached = cache is not None and isinstance(lab, str)
+    key = (lab, params, _frozen(overrides)) if cached else None
+    if cache is not None and key is not None:
+        nominal = cache.get(("lab", *key), lambda: as_lab(lab, params, overrides))
+    else:
+        nominal = as_lab(lab, params, overrides)
+    seed = check_seed(seed)
+    scen = nominal.scenario(scenario)
+    for what, given in (("plant", plant), ("initial", initial)):
+        if given is not None and not isinstance(given, Mapping):
+            raise ReglabError(f"{what} must be a mapping of names to values; got {type(given).__name__}")
+    if initial:
+        for name in initial:
+            if name not in nominal.states:
+                states = ", ".join(nominal.states.names)
+                raise ReglabError(f"unknown state {name!r} for an initial value; the states are {states}")
+        initial = {name: number(value, f"initial {name}") for name, value in initial.items()}
+        scen = dataclasses.replace(scen, initial_state={**scen.initial_state, **initial})
+    if plant and cache is not None and key is not None:
+        lab_obj = cache.get(("plant", key, _frozen(plant)), lambda: true_plant(nominal, plant))
+    else:
+        lab_obj = true_plant(nominal, plant) if plant else nominal
+    if controller is None and cache is not None and key is not None:
+        prototype = cache.get(
+            ("controller", key, scenario, _frozen(initial)), lambda: make_controller(nominal, None, scen)
+        )
+        # The labs are shared, not copied: a controller made from one may keep a reference to it.
+        ctrl = copy.deepcopy(prototype, {id(nominal): nominal, id(lab_obj): lab_obj})
+    else:
+        ctrl = make_controller(nominal, controller, scen)
+    connection = connect(lab_obj, ctrl, scen, own=controller is None)
+    dur = check_duration(lab_obj, scen.duration if duration is None else duration, connection.sample_time)
+    check_memory(lab_obj, connection, dur)
+    episode = Episode(lab_obj, scen, seed=seed, sample_time=connection.sample_time, duration=dur)
+    return RunSetup(nominal, lab_obj, scen, ctrl, connection, episode, dict(initial or {}))
+
+
 @with_one_blas_thread
 def run(
     lab: str | Lab,
@@ -554,29 +682,18 @@ def run(
     -------
     RunResult
     """
-    from reglab.registry import as_lab
-
-    nominal = as_lab(lab, params, overrides)
-    seed = check_seed(seed)
-    scen = nominal.scenario(scenario)
-    for what, given in (("plant", plant), ("initial", initial)):
-        if given is not None and not isinstance(given, Mapping):
-            raise ReglabError(f"{what} must be a mapping of names to values; got {type(given).__name__}")
     if out is not None and not isinstance(out, str | os.PathLike):
         raise ReglabError(f"out must be a path (str or pathlib.Path) ending in .rrd; got {type(out).__name__}")
-    if initial:
-        for name in initial:
-            if name not in nominal.states:
-                states = ", ".join(nominal.states.names)
-                raise ReglabError(f"unknown state {name!r} for an initial value; the states are {states}")
-        initial = {name: number(value, f"initial {name}") for name, value in initial.items()}
-        scen = dataclasses.replace(scen, initial_state={**scen.initial_state, **initial})
-    lab_obj = true_plant(nominal, plant) if plant else nominal
-    ctrl = make_controller(nominal, controller, scen)
-    connection = connect(lab_obj, ctrl, scen, own=controller is None)
-    dur = check_duration(lab_obj, scen.duration if duration is None else duration, connection.sample_time)
-    check_memory(lab_obj, connection, dur)
-    episode = Episode(lab_obj, scen, seed=seed, sample_time=connection.sample_time, duration=dur)
+    setup = prepare(lab, scenario, params, overrides, seed, duration, controller, plant, initial)
+    nominal, lab_obj, scen, ctrl, connection, episode = (
+        setup.nominal,
+        setup.lab,
+        setup.scenario,
+        setup.controller,
+        setup.connection,
+        setup.episode,
+    )
+    seed, dur, initial = check_seed(seed), episode.duration, setup.initial
     recorder = None
     if out is not None or viewer is not None:
         from reglab.recording import Recorder
@@ -584,19 +701,7 @@ def run(
         recorder = Recorder(out, lab_obj, scen, layout(lab_obj, connection), seed=seed, viewer=viewer)
     try:
         traj = _ClosedLoop(lab_obj, connection, episode, recorder, progress, FLUSH_EVERY).run()
-        metrics = scen.metrics(lab_obj, traj, episode)
-        definitions = scen.metric_definitions(lab_obj)
-        missing = {m.name for m in definitions} ^ set(metrics)
-        if missing:
-            raise RuntimeError(
-                f"lab {lab_obj.name}, scenario {scen.name}: the metrics computed and declared differ in "
-                f"{', '.join(sorted(missing))}"
-            )
-        rows = scen.spec.evaluate(metrics, definitions, set(traj.keys()))
-        if dur < scen.duration * (1 - 1e-9):
-            # The spec judges the whole scenario: a run cut short measures something else, and must not pass.
-            note = f"not judged: the run stopped at {dur:g} s, before the scenario's end at {scen.duration:g} s"
-            rows = [dataclasses.replace(row, passed=False, note=note) for row in rows]
+        metrics, rows = setup.judge(traj)
         if recorder is not None:
             recorder.finish(traj, rows, episode)
     finally:

@@ -1,0 +1,179 @@
+"""The lock-step engine (reglab.engine): each member is, bit for bit, the single run with its settings.
+
+The reference is :func:`reglab.run` with the member's overrides, true plant, initial states and seed.  The
+members are drawn as ``reglab check`` draws its variations (the lab's declared plant spread, initial-state
+bands and noise seeds), plus parameter values the controller is told, so every lab's batch runs members
+whose models, plugin configs, designs and noise all differ.
+"""
+
+from __future__ import annotations
+
+import textwrap
+
+import numpy as np
+import pytest
+
+import reglab
+from reglab.check import draw_variations
+from reglab.engine import Member, run_members
+from reglab.registry import lab_names, load_lab
+
+MUJOCO_LABS = [name for name in lab_names() if load_lab(name).model is not None]
+# Per lab, a parameter the controller is told (a design or a scenario change) and two values for it.
+TOLD = {
+    "pendulum": ("q_theta", (500.0, 2000.0)),
+    "tanks": ("q_level", (500.0, 2000.0)),
+    "dc_motor": ("kp", (12.0, 20.0)),
+    "fivebar": ("K2", None),
+    "furuta": ("q_pendulum", (80.0, 120.0)),
+    "belt_drive": ("torque", (0.08, 0.12)),
+    "two_masses": ("force", (8.0, 12.0)),
+}
+
+
+def assert_same_as_single_run(lab: str, scenario: str | None, result, **single) -> None:
+    alone = reglab.run(lab, scenario, **single)
+    assert result.error is None, result.error
+    assert result.metrics == alone.metrics
+    assert result.passed == alone.passed
+    assert [r.passed for r in result.spec] == [r.passed for r in alone.spec]
+    assert result.trajectory is not None
+    assert list(result.trajectory.keys()) == list(alone.trajectory.keys())
+    for key in alone.trajectory.keys():
+        np.testing.assert_array_equal(result.trajectory[key], alone.trajectory[key], err_msg=key)
+
+
+def test_every_mujoco_lab_has_a_told_parameter_here():
+    assert set(MUJOCO_LABS) == set(TOLD)
+    for lab, (name, _) in TOLD.items():
+        assert name in load_lab(lab).parameter_type.declaration(), (lab, name)
+
+
+@pytest.mark.parametrize("lab", MUJOCO_LABS)
+def test_random_members_are_their_single_runs_bit_for_bit(lab):
+    nominal = load_lab(lab)
+    scenario = nominal.default_scenario
+    told, values = TOLD[lab]
+    if values is None:
+        default = nominal.params.as_dict()[told]
+        values = (0.8 * default, 1.2 * default)
+    variations = draw_variations(nominal, scenario, 3, 11)
+    members = [
+        Member(overrides={told: values[k % 2]} if k else {}, plant=v.plant, initial=v.initial, seed=v.seed)
+        for k, v in enumerate(variations)
+    ]
+    results = run_members(lab, members, scenario=scenario, keep_trajectories=True, nthread=2)
+    assert [r.index for r in results] == list(range(len(members)))
+    for member, result in zip(members, results, strict=True):
+        assert result.member is member
+        assert_same_as_single_run(
+            lab,
+            scenario,
+            result,
+            overrides=dict(member.overrides) or None,
+            plant=dict(member.plant) or None,
+            initial=dict(member.initial) or None,
+            seed=member.seed,
+        )
+
+
+def test_the_other_scenarios_and_a_lab_without_mujoco():
+    cases = [("tanks", "integral"), ("fivebar", "waypoints"), ("furuta", "balance"), ("feedforward", None)]
+    for lab, scenario in cases:
+        members = [Member(seed=3), Member(seed=4)]
+        results = run_members(lab, members, scenario=scenario, keep_trajectories=True)
+        for member, result in zip(members, results, strict=True):
+            assert_same_as_single_run(lab, scenario, result, seed=member.seed)
+
+
+def test_chunks_and_thread_counts_do_not_change_a_member():
+    members = [Member(seed=s, plant={"gamma1": 0.6 + 0.02 * s}) for s in range(5)]
+    whole = run_members("tanks", members, keep_trajectories=True, nthread=1)
+    parts = run_members("tanks", members, keep_trajectories=True, nthread=2, chunk=2)
+    for a, b in zip(whole, parts, strict=True):
+        assert a.metrics == b.metrics
+        np.testing.assert_array_equal(a.trajectory.values("state"), b.trajectory.values("state"))
+    # The plugin's per-member config is what moves the levels (gamma1 only reaches the C plugin).
+    levels = [r.trajectory["state.x1"][-1] for r in whole]
+    assert len(set(levels)) == len(levels)
+
+
+def test_members_with_another_physics_step_run_in_their_own_batch():
+    members = [Member(seed=0), Member(overrides={"timestep": 0.0005}, seed=0), Member(seed=1)]
+    results = run_members("pendulum", members, keep_trajectories=True)
+    for member, result in zip(members, results, strict=True):
+        assert_same_as_single_run("pendulum", None, result, overrides=dict(member.overrides) or None, seed=member.seed)
+
+
+def test_a_failing_member_is_flagged_with_its_error_and_the_others_go_on(tmp_path):
+    source = tmp_path / "picky.py"
+    source.write_text(
+        textwrap.dedent(
+            """
+            import numpy as np
+
+            class Picky:
+                '''Applies no torque, but raises at t = 0.5 s for a heavy pendulum and returns NaN for a light one.'''
+
+                sample_time = 0.01
+
+                def __init__(self, lab):
+                    self.m = lab.params.m
+
+                def step(self, t, y, r):
+                    if self.m > 1.1 and t >= 0.5:
+                        raise RuntimeError("too heavy")
+                    if self.m < 0.9 and t >= 0.3:
+                        return np.array([np.nan])
+                    return np.array([0.0])
+            """
+        )
+    )
+    controller = f"{source}:Picky"
+    nominal_m = load_lab("pendulum").params.m
+    members = [
+        Member(seed=0),
+        Member(overrides={"m": 1.2}, seed=0),
+        Member(overrides={"m": 0.8}, seed=0),
+        Member(overrides={"m": -1.0}, seed=0),  # refused when the member is made
+        Member(seed=1),
+    ]
+    assert 0.9 <= nominal_m <= 1.1
+    results = run_members("pendulum", members, controller=controller, keep_trajectories=True)
+    for k in (0, 4):
+        assert_same_as_single_run("pendulum", None, results[k], controller=controller, seed=members[k].seed)
+    for k in (1, 2, 3):
+        assert not results[k].passed and results[k].metrics == {}
+        with pytest.raises(reglab.ReglabError) as alone:
+            reglab.run("pendulum", overrides=dict(members[k].overrides), controller=controller)
+        assert results[k].error == str(alone.value)
+        assert results[k].error_type == type(alone.value).__name__
+    assert "too heavy" in results[1].error and "non-finite" in results[2].error and "m" in results[3].error
+
+
+def test_a_diverging_member_is_flagged_with_the_single_runs_message():
+    # A motor of almost no inertia is too stiff for the physics step: MuJoCo resets that member mid-step.
+    members = [Member(seed=0), Member(overrides={"J": 1e-9}, seed=0), Member(seed=1)]
+    results = run_members("dc_motor", members, keep_trajectories=True)
+    for k in (0, 2):
+        assert_same_as_single_run("dc_motor", None, results[k], seed=members[k].seed)
+    with pytest.raises(reglab.DivergenceError) as alone:
+        reglab.run("dc_motor", overrides={"J": 1e-9})
+    assert "diverged" in str(alone.value)
+    assert results[1].error == str(alone.value) and results[1].error_type == "DivergenceError"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"lab": load_lab("pendulum")}, "lab must be a lab's name"),
+        ({"controller": object()}, "each member gets its own"),
+        ({"nthread": -1}, "nthread must be an integer >= 0"),
+        ({"chunk": 0}, "chunk must be an integer >= 1"),
+        ({"members": [{"seed": 1}]}, "reglab.engine.Member"),
+    ],
+)
+def test_bad_arguments_are_refused_by_name(kwargs, words):
+    arguments = {"lab": "pendulum", "members": [Member()], **kwargs}
+    with pytest.raises(reglab.ReglabError, match=words):
+        run_members(arguments.pop("lab"), arguments.pop("members"), **arguments)
