@@ -149,6 +149,36 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--memory", default="4096", help="address space per submission, MB (default 4096)")
     p.add_argument("--json", action="store_true", help="also print the grades as one JSON object")
 
+    p = sub.add_parser(
+        "sweep", help="many runs of one scenario over a grid or random draws of parameters and noise seeds"
+    )
+    p.add_argument("lab")
+    p.add_argument("--scenario", help="scenario name (the lab's default when omitted)")
+    p.add_argument("--params", help="parameter set (the lab's default when omitted)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="fix one parameter")
+    p.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="NAME=LO:HI:N",
+        help="N values from LO to HI (both included); every combination of the grid axes runs. "
+        "plant.NAME: the true plant only (the controller is not told)",
+    )
+    p.add_argument("--random", action="append", default=[], metavar="NAME=LO:HI", help="uniform draws (see --samples)")
+    p.add_argument("--samples", help="number of random draws (with --random)")
+    p.add_argument("--seeds", default="1", help="noise seeds per combination (default 1)")
+    p.add_argument("--seed", default="0", help="the first noise seed and the random draws' seed (default 0)")
+    p.add_argument("--controller", metavar="FILE.py:CLASS", help="your controller class instead of the lab's")
+    p.add_argument("--duration", help="seconds to simulate (the scenario's when omitted)")
+    p.add_argument("--workers", default="1", help="processes (local) or Ray tasks in flight (default 1)")
+    p.add_argument("--executor", default="local", choices=["local", "ray"], help="where chunks run (default local)")
+    p.add_argument("--address", help="a Ray cluster's address (with --executor ray; a local Ray when omitted)")
+    p.add_argument("--chunk", default="256", help="members per lock-step batch (default 256)")
+    p.add_argument("--out", metavar="FILE.parquet|FILE.csv", help="write the results table, one row per member")
+    p.add_argument("--plot", metavar="FILE.png", help=f"a picture of the sweep: {_PLOT_FORMATS}")
+    p.add_argument("--json", action="store_true", help="print one JSON object (summary and every row)")
+    p.add_argument("--yes", action="store_true", help="run a sweep of more than 100,000 members")
+
     p = sub.add_parser("linearize", help="linearize a lab's model at an operating point")
     p.add_argument("lab")
     p.add_argument("--at", metavar="OPERATING_POINT", help="operating point (the lab's first when omitted)")
@@ -211,6 +241,59 @@ def _cmd_grade(args: argparse.Namespace) -> int:
     else:
         passed = sum(g.passed for g in grades)
         print(f"{passed}/{len(grades)} submissions passed; grades in {args.out}")
+    return 0
+
+
+def _whole(text: str, option: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise ReglabError(f"{option} must be a whole number; got {text!r}") from None
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from reglab.plot import check_plot_path
+    from reglab.sweep import parse_grid, parse_random, sweep
+
+    grid = dict(parse_grid(g) for g in args.grid)
+    random = dict(parse_random(r) for r in args.random)
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        if out.suffix not in (".parquet", ".csv"):
+            raise ReglabError(f"--out {args.out!r}: use a name ending in .parquet or .csv")
+        if not out.parent.is_dir():
+            raise ReglabError(f"--out {args.out!r}: folder {str(out.parent)!r} does not exist")
+    plot = check_plot_path(args.plot) if args.plot else None
+    result = sweep(
+        args.lab,
+        scenario=args.scenario,
+        params=args.params,
+        overrides=_overrides(args.set),
+        grid=grid,
+        random=random,
+        samples=_whole(args.samples, "--samples") if args.samples is not None else None,
+        seeds=_whole(args.seeds, "--seeds"),
+        seed=_seed(args.seed),
+        controller=_controller_spec(args.controller),
+        duration=_seconds(args.duration, "--duration"),
+        workers=_whole(args.workers, "--workers"),
+        executor=args.executor,
+        address=args.address,
+        chunk=_whole(args.chunk, "--chunk"),
+        confirm=args.yes,
+        progress=not args.json,
+    )
+    if out is not None:
+        result.write(out)
+    if plot is not None:
+        result.plot(plot)
+    if args.json:
+        print(_dump(result.to_dict()))
+    else:
+        print(result.summary())
+        for what, where in (("results", out), ("picture", plot)):
+            if where is not None:
+                print(f"  {what}: {where}")
     return 0
 
 
@@ -569,6 +652,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "figures": _cmd_figures,
         "check": _cmd_check,
         "grade": _cmd_grade,
+        "sweep": _cmd_sweep,
         "linearize": _cmd_linearize,
         "demo": _cmd_demo,
     }

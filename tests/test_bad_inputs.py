@@ -167,6 +167,32 @@ RUN = "run pendulum --no-record"
 C = "c.py"
 
 CATALOGUE = [
+    # ---------------------------------------------------------------- sweep: refused before anything runs
+    c("sweep nosuchlab", 2, "unknown lab 'nosuchlab'"),
+    c("sweep pendulum --grid nope=1:2:3", 2, "unknown parameter 'nope'", "q_theta"),
+    c("sweep pendulum --grid q_theta=1:2", 2, "NAME=LO:HI:N"),
+    c("sweep pendulum --grid q_theta=1:2:0", 2, "N must be a whole number of values >= 1"),
+    c("sweep pendulum --grid q_theta=1:2:x", 2, "N must be a whole number"),
+    c("sweep pendulum --grid q_theta=a:2:3", 2, "'a' is not a number"),
+    c("sweep pendulum --grid q_theta=2:1:3", 2, "empty range 2:1", "LO < HI"),
+    c("sweep pendulum --grid q_theta=-5:1:3", 2, "q_theta = -5.0 is not accepted", "use a number"),
+    c("sweep pendulum --grid plant.q_theta=1:2:2", 2, "only plant parameters", "sweep it as q_theta"),
+    c("sweep pendulum --grid q_theta=1:2:2 --set q_theta=3", 2, "both fixed (--set) and swept"),
+    c("sweep pendulum --random m=0.5:1.5", 2, "random axes need samples"),
+    c("sweep pendulum --random m=1.5:0.5 --samples 3", 2, "empty range 1.5:0.5"),
+    c("sweep pendulum --samples 3", 2, "give random axes"),
+    c("sweep pendulum --random m=0.5:1.5 --samples 0", 2, "samples must be a whole number >= 1"),
+    c("sweep pendulum --grid q_theta=1:2:1000 --grid q_omega=1:2:1000", 2, "1,000,000 members", "--yes"),
+    c("sweep pendulum --seeds 0", 2, "seeds must be a whole number >= 1"),
+    c("sweep pendulum --workers 0", 2, "workers must be a whole number >= 1"),
+    c("sweep pendulum --workers two", 2, "--workers must be a whole number"),
+    c("sweep pendulum --out results.txt", 2, ".parquet or .csv"),
+    c("sweep pendulum --out nodir/results.csv", 2, "does not exist"),
+    c("sweep pendulum --plot sweep.jpg", 2, "must end in .png"),
+    c("sweep pendulum --address 127.0.0.1:6379", 2, "give it with executor 'ray'"),
+    c("sweep pendulum --executor dask", 2, "invalid choice: 'dask'"),
+    c("sweep pendulum --executor ray --address 127.0.0.1:1", 2, "could not start or reach the Ray cluster"),
+    c(f"sweep pendulum --controller {C}:Raises --duration 0.2", 0, "stopped by an error", "ZeroDivisionError"),
     # ---------------------------------------------------------------- what to run
     c("run nosuchlab", 2, "unknown lab 'nosuchlab'", "use one of"),
     c("run", 2, "required: lab"),

@@ -1,0 +1,128 @@
+"""reglab sweep and reglab.sweep: members, their table, the summary, the picture, the executors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import reglab
+from reglab.cli import main
+from reglab.registry import lab_names, load_lab
+from reglab.sweep import CONFIRM_ABOVE, sweep
+
+MUJOCO_LABS = [name for name in lab_names() if load_lab(name).model is not None]
+# Per lab, a controller or scenario parameter to sweep on a grid of two values (kept cheap: two members).
+AXIS = {
+    "pendulum": ("q_theta", 500.0, 2000.0),
+    "tanks": ("q_level", 500.0, 2000.0),
+    "dc_motor": ("kp", 12.0, 20.0),
+    "fivebar": ("Ti", 0.1, 0.2),
+    "furuta": ("q_pendulum", 80.0, 120.0),
+    "belt_drive": ("torque", 0.08, 0.12),
+    "two_masses": ("force", 8.0, 12.0),
+}
+
+
+def test_every_mujoco_lab_has_an_axis_here():
+    assert set(AXIS) == set(MUJOCO_LABS)
+
+
+@pytest.mark.parametrize("lab", MUJOCO_LABS)
+def test_the_command_sweeps_every_mujoco_lab_and_each_row_is_its_single_run(lab, capsys, tmp_path):
+    name, lo, hi = AXIS[lab]
+    out = tmp_path / "results.csv"
+    assert main(["sweep", lab, "--grid", f"{name}={lo}:{hi}:2", "--out", str(out), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["members"] == 2 and result["axes"] == {name: [lo, hi]}
+    for row in result["rows"]:
+        alone = reglab.run(lab, overrides={name: row[name]}, seed=row["seed"])
+        assert row["passed"] == alone.passed
+        for metric, value in alone.metrics.items():
+            got = float(row[metric])  # JSON writes inf and nan as text
+            assert got == value or (math.isnan(got) and math.isnan(value)), (metric, got, value)
+    with open(out, newline="") as f:
+        assert [float(r[name]) for r in csv.DictReader(f)] == [lo, hi]
+
+
+def test_grid_random_plant_axes_and_seeds_make_the_members_a_user_expects():
+    result = sweep(
+        "pendulum",
+        grid={"q_theta": (500.0, 1500.0, 3)},
+        random={"plant.m": (0.9, 1.1)},
+        samples=2,
+        seeds=2,
+        seed=5,
+        duration=1.0,
+    )
+    assert len(result.rows) == 3 * 2 * 2
+    assert [r["member"] for r in result.rows] == list(range(12))
+    assert sorted({r["q_theta"] for r in result.rows}) == [500.0, 1000.0, 1500.0]
+    masses = sorted({r["plant.m"] for r in result.rows})
+    assert len(masses) == 2 and all(0.9 <= m <= 1.1 for m in masses)
+    assert {r["seed"] for r in result.rows} == {5, 6}
+    # The same seed draws the same plant; another seed others.
+    again = sweep("pendulum", random={"plant.m": (0.9, 1.1)}, samples=2, seed=5, duration=1.0)
+    assert sorted({r["plant.m"] for r in again.rows}) == masses
+    other = sweep("pendulum", random={"plant.m": (0.9, 1.1)}, samples=2, seed=6, duration=1.0)
+    assert sorted({r["plant.m"] for r in other.rows}) != masses
+    # plant.m is the true plant only: the controller is designed for the nominal mass.
+    row = result.rows[-1]
+    alone = reglab.run(
+        "pendulum", overrides={"q_theta": row["q_theta"]}, plant={"m": row["plant.m"]}, seed=row["seed"], duration=1.0
+    )
+    assert {k: row[k] for k in alone.metrics} == alone.metrics
+
+
+def test_the_table_the_summary_and_the_pictures(tmp_path):
+    result = sweep("dc_motor", grid={"kp": (8.0, 32.0, 5), "ki": (8.0, 64.0, 3)})
+    assert 0 < result.pass_rate < 1  # a grid wide enough to fail somewhere, or the picture says nothing
+    parquet, table = result.write(tmp_path / "r.parquet"), result.to_arrow()
+    assert pq.read_table(parquet).to_pylist() == table.to_pylist()
+    assert table.num_rows == 15 and table.column_names[:4] == ["member", "kp", "ki", "seed"]
+    text = result.summary()
+    passed = sum(r["passed"] for r in result.rows)
+    assert f"passed: {passed}/15" in text and "best members" in text
+    for row in result.spread():
+        values = [r[row["metric"]] for r in result.rows if math.isfinite(r[row["metric"]])]  # inf: never settled
+        assert row["min"] == pytest.approx(min(values)) and row["max"] == pytest.approx(max(values))
+    best = result.best(1)[0]
+    assert best["margin"] == max(r["margin"] for r in result.rows)
+    # Margin: the worst row's distance to its bound, relative to the bound; >= 0 exactly when the member passes.
+    for r in result.rows:
+        assert (r["margin"] >= 0) == r["passed"]
+    pictures = [
+        result,
+        sweep("dc_motor", grid={"kp": (2.0, 40.0, 3)}),
+        sweep("dc_motor", random={"kp": (2.0, 40.0), "ki": (1.0, 64.0)}, samples=4),
+        sweep("dc_motor", seeds=3),
+    ]
+    for k, each in enumerate(pictures):
+        path = each.plot(tmp_path / f"sweep{k}.png")
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
+def test_two_worker_processes_give_the_same_rows_as_one():
+    grid = {"kp": (8.0, 24.0, 3)}
+    one = sweep("dc_motor", grid=grid, seeds=2)
+    two = sweep("dc_motor", grid=grid, seeds=2, workers=2, chunk=2)
+    assert two.rows == one.rows
+
+
+def test_a_sweep_beyond_the_confirmation_size_needs_confirming():
+    n = math.isqrt(CONFIRM_ABOVE) + 1
+    with pytest.raises(reglab.ReglabError, match="confirm with --yes"):
+        sweep("pendulum", grid={"q_theta": (1.0, 2.0, n), "q_omega": (1.0, 2.0, n)})
+
+
+def test_members_that_fail_are_rows_with_their_errors():
+    # m = 1.5 kg breaks the parallel-axis bound of the pendulum's J: that member is refused when it is made.
+    result = sweep("pendulum", grid={"m": (1.0, 1.5, 2)})
+    ok, refused = result.rows
+    assert ok["error"] is None and np.isfinite(ok["margin"])
+    assert "parallel-axis" in refused["error"] and not refused["passed"] and math.isnan(refused["margin"])
+    assert "stopped by an error" in result.summary() and "member #1" in result.summary()
