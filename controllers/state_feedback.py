@@ -31,6 +31,7 @@ coordinates around the operating point ``(x0, u0, y0, r0)``.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from typing import Any
 
 import control
@@ -250,6 +251,16 @@ class ObserverStateFeedback(ControllerBase):
         """The innovation ``y - C xpred`` of the latest sample, one entry per output."""
         return self._v[self._sizes[0] + self._sizes[1] + 1 :]
 
+    @classmethod
+    def batched(cls, members: Sequence[ObserverStateFeedback]) -> BatchedObserverStateFeedback | None:
+        """One object stepping all ``members`` (just reset) at once; None if they differ in their sizes."""
+        first = members[0]
+        same = all(
+            type(m) is type(first) and m._sizes == first._sizes and m._ni == first._ni and m._W.shape == first._W.shape
+            for m in members
+        )
+        return BatchedObserverStateFeedback(members) if same else None
+
     @property
     def design(self) -> dict[str, Any]:
         k = self.kalman_design
@@ -285,3 +296,57 @@ class ObserverStateFeedback(ControllerBase):
                 else {}
             ),
         }
+
+
+class BatchedObserverStateFeedback:
+    """B :class:`ObserverStateFeedback` controllers stepped together: ``step_batch(t, Y, R) -> U``.
+
+    Member j's arithmetic is its own controller's, operation for operation: each sample's two matrix
+    products are ``np.matmul`` over the stack of the members' own matrices, which numpy computes as one
+    matrix-vector product per member, the one :meth:`ObserverStateFeedback.step` calls; so every member's
+    inputs, estimates and innovations are bit for bit those of its scalar controller (tested).  Made by
+    :meth:`ObserverStateFeedback.batched` from members that were just reset.
+    """
+
+    def __init__(self, members: Sequence[ObserverStateFeedback]):
+        first = members[0]
+        self.sample_time = first.sample_time
+        self._sizes, self._ni = first._sizes, first._ni
+        self._W = np.stack([m._W for m in members])
+        self._P = np.stack([m._P for m in members])
+        self._pinv_C = np.stack([np.linalg.pinv(m.C) for m in members])
+        self._y0 = np.stack([m.y0 for m in members])
+        self.low = np.stack([m.low for m in members])
+        self.high = np.stack([m.high for m in members])
+        self._w = np.stack([m._w for m in members])
+        self._v = np.stack([m._v for m in members])
+        self._started = False
+        self.state_estimates = self._v[:, : self._sizes[0]]
+
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Every member's sample: ``Y`` (B, outputs) and ``R`` (B, references) to the inputs (B, inputs)."""
+        n, nu, ny, _ = self._sizes
+        ni = self._ni
+        w = self._w
+        if not self._started:
+            w[:, :n] = np.matmul(self._pinv_C, (Y - self._y0)[:, :, None])[:, :, 0]
+            self._started = True
+        w[:, n + ni : n + ni + ny] = Y
+        w[:, n + ni + ny : -1] = R
+        v = np.matmul(self._W, w[:, :, None])[:, :, 0]
+        u = v[:, n : n + nu]
+        if ni:
+            unclamped = u.copy()
+        np.maximum(u, self.low, out=u)
+        np.minimum(u, self.high, out=u)
+        w[:, :n] = np.matmul(self._P, v[:, : n + nu + 1, None])[:, :, 0]
+        if ni:
+            held = (u == unclamped).all(axis=1)
+            w[held, n : n + ni] += self.sample_time * (R[held] - Y[held])
+        self._v = v
+        self.state_estimates = v[:, :n]
+        return u
+
+    def signals_batch(self) -> np.ndarray:
+        """Every member's innovation, (B, outputs)."""
+        return self._v[:, self._sizes[0] + self._sizes[1] + 1 :]

@@ -43,6 +43,7 @@ _LAZY = {
     **dict.fromkeys(("InputPort", "OutputPort", "Port", "Ports", "ReferencePort", "StatePort"), "reglab.ports"),
     **dict.fromkeys(("lab_class", "lab_names", "load_lab"), "reglab.registry"),
     **dict.fromkeys(("RunResult", "run", "simulate"), "reglab.runner"),
+    **dict.fromkeys(("SweepResult", "sweep"), "reglab.sweeps"),
     **dict.fromkeys(("Disturbance", "Episode", "Reference", "Scenario"), "reglab.scenario"),
     **dict.fromkeys(
         (
@@ -83,6 +84,7 @@ if TYPE_CHECKING:
         Spec,
         SpecRow,
     )
+    from reglab.sweeps import SweepResult, sweep
     from reglab.trajectory import Trajectory
 
 
@@ -134,6 +136,7 @@ __all__ = [
     "Spec",
     "SpecRow",
     "StatePort",
+    "SweepResult",
     "Trajectory",
     "choice",
     "lab_class",
@@ -143,4 +146,5 @@ __all__ = [
     "quantity",
     "run",
     "simulate",
+    "sweep",
 ]

@@ -253,7 +253,7 @@ def _whole(text: str, option: str) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from reglab.plot import check_plot_path
-    from reglab.sweep import parse_grid, parse_random, sweep
+    from reglab.sweeps import parse_grid, parse_random, sweep
 
     grid = dict(parse_grid(g) for g in args.grid)
     random = dict(parse_random(r) for r in args.random)

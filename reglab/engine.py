@@ -40,7 +40,7 @@ import numpy as np
 from reglab.errors import ControllerError, DivergenceError, ReglabError
 from reglab.lab import Lab
 from reglab.plant import _BAD_STATE_WARNINGS, MujocoPlant, PlantError
-from reglab.runner import FLUSH_EVERY, RunSetup, SetupCache, _ClosedLoop, prepare
+from reglab.runner import FLUSH_EVERY, RunSetup, SetupCache, _ClosedLoop, layout, prepare
 from reglab.spec import SpecRow
 from reglab.threads import with_one_blas_thread
 from reglab.trajectory import Trajectory
@@ -100,8 +100,9 @@ class _MemberPlant(MujocoPlant):
     as :meth:`MujocoPlant.advance` does, that MuJoCo did not reset the member during the step.
     """
 
-    def __init__(self, lab: Lab, j: int):
-        super().__init__(lab.mujoco_model(), lab.output_map(), ctrl_index=lab.input_order())
+    def __init__(self, lab: Lab, j: int, data: mujoco.MjData | None = None):
+        # ``data`` only serves :meth:`reset` (then the batch holds the state): members of one model share it.
+        super().__init__(lab.mujoco_model(), lab.output_map(), ctrl_index=lab.input_order(), data=data)
         self.j = j
 
     def attach(self, batch: Any) -> None:
@@ -216,10 +217,30 @@ def _group_key(setup: RunSetup) -> tuple[Any, ...]:
     return (setup.connection.sample_time, setup.connection.nstep, episode.n_samples, sizes)
 
 
-def _lockstep(slots: list[_Slot], nthread: int, keep: bool, on_done: Callable[[int], None]) -> None:
-    """Run ``slots`` (one group: same period, steps per sample and samples) to their ends together."""
-    first = slots[0].plant.model
-    batch = mujoco.batch.Batch(first, len(slots), nthread=nthread, persistent=True)
+def _lockstep(
+    entries: list[tuple[int, Member, RunSetup]], nthread: int, keep: bool, on_done: Callable[[int], None]
+) -> list[MemberResult]:
+    """Run one chunk of a group (same period, steps per sample and samples) to its end, all members together."""
+    first = entries[0][2]
+    traj_layout = layout(first.lab, first.connection)
+    same_layout = all(layout(setup.lab, setup.connection) == traj_layout for _, _, setup in entries)
+    if same_layout:
+        trajectories, blocks = Trajectory.allocate_many(
+            len(entries), first.episode.n_samples, first.episode.sample_time, traj_layout
+        )
+    slots = []
+    scratch: dict[int, mujoco.MjData] = {}
+    for j, (index, member, setup) in enumerate(entries):
+        model = setup.lab.mujoco_model()
+        if id(model) not in scratch:
+            scratch[id(model)] = mujoco.MjData(model)
+        plant = _MemberPlant(setup.lab, j, scratch[id(model)])
+        trajectory = trajectories[j] if same_layout else None
+        loop = _ClosedLoop(
+            setup.lab, setup.connection, setup.episode, None, False, FLUSH_EVERY, plant=plant, trajectory=trajectory
+        )
+        slots.append(_Slot(index, member, setup, loop, plant))
+    batch = mujoco.batch.Batch(slots[0].plant.model, len(slots), nthread=nthread, persistent=True)
     batch.set_models([s.plant.model for s in slots])
     for s in slots:
         s.plant.attach(batch)
@@ -236,8 +257,63 @@ def _lockstep(slots: list[_Slot], nthread: int, keep: bool, on_done: Callable[[i
         batch.forward(ids=np.array([s.plant.j for s in live]), stage=_ACC)
         for s in live:
             s.plant._warnings = s.plant._warning_counts()
-    n, k = slots[0].setup.episode.n_samples, slots[0].setup.connection.nstep
-    times = slots[0].loop._times
+        batched = _batched_controller(slots) if same_layout and len(live) == len(slots) else None
+        if batched is not None:
+            _vectorized(slots, batch, blocks, batched)
+        else:
+            _member_by_member(live, batch)
+    for s in slots:
+        if s.result is None:
+            try:
+                n = s.setup.episode.n_samples
+                s.loop.check_states(n)
+                s.loop.finish_rows(s.loop.flushed, n)
+                s.result = _finish(s, s.loop.traj, keep)
+            except (ControllerError, DivergenceError) as exc:
+                s.result = _failed(s.index, s.member, exc)
+    on_done(len(slots))
+    return [s.result for s in slots if s.result is not None]
+
+
+def _batched_controller(slots: list[_Slot]) -> Any:
+    """One object stepping every member's controller at once, when the controllers offer it (and the
+    samples need no per-member work the vectorized tick does not do); otherwise None."""
+    controllers = [s.setup.controller for s in slots]
+    kind = type(controllers[0])
+    make = getattr(kind, "batched", None)
+    if make is None or any(type(c) is not kind for c in controllers):
+        return None
+    connections = [s.setup.connection for s in slots]
+    c0, p0 = connections[0], slots[0].plant
+    for s, c in zip(slots, connections, strict=True):
+        if c.input_index is not None or s.setup.lab.input_offsets is not None:
+            return None
+        if not (_same(c.output_index, c0.output_index) and _same(c.reference_index, c0.reference_index)):
+            return None
+        plant = s.plant
+        if not _same_outputs(plant, p0):
+            return None
+        if not _same(plant.ctrl_index, p0.ctrl_index) or s.loop.events != slots[0].loop.events:
+            return None
+    return make(controllers)
+
+
+def _same_outputs(a: MujocoPlant, b: MujocoPlant) -> bool:
+    fields = ("sensor_index", "sensor_rows", "state_index", "state_rows", "wrap_rows")
+    return a._sensor_slice == b._sensor_slice and all(
+        np.array_equal(getattr(a.outputs, f), getattr(b.outputs, f)) for f in fields
+    )
+
+
+def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
+
+
+def _member_by_member(live: list[_Slot], batch: Any) -> None:
+    """Each member's controller stepped in turn (a student's controller, or any without a batched step)."""
+    first = live[0]
+    n, k = first.setup.episode.n_samples, first.setup.connection.nstep
+    times = first.loop._times
     for i in range(n):
         still: list[_Slot] = []
         for s in live:
@@ -254,36 +330,139 @@ def _lockstep(slots: list[_Slot], nthread: int, keep: bool, on_done: Callable[[i
         live = still
         if i == n - 1 or not live:
             break
-        ids = np.array([s.plant.j for s in live], dtype=np.int32)
-        raised: dict[int, str] = {}
-        try:
-            batch.step(ids=ids, nstep=k, stage=_ACC)
-        except mujoco.batch.SimulationError as exc:
-            # The members that raised kept their state; the others ran to completion.
-            raised = {int(j): batch.error(int(j)) for j in exc.ids}
-        still = []
-        for s in live:
-            try:
-                try:
-                    if s.plant.j in raised:
-                        raise PlantError(f"MuJoCo raised: {raised[s.plant.j]}")
-                    s.plant.stepped(times[i + 1])
-                except PlantError as exc:
-                    s.loop.physics_failed(exc, i)
-                if i & 63 == 63:
-                    s.loop.every_64(i + 1)
-                still.append(s)
-            except (ControllerError, DivergenceError) as exc:
-                s.result = _failed(s.index, s.member, exc)
-        live = still
+        live = _step_physics(live, batch, i, k, times)
+
+
+def _step_physics(live: list[_Slot], batch: Any, i: int, k: int, times: list[float]) -> list[_Slot]:
+    """Step the live members from sample ``i`` to ``i + 1``; those that went bad leave, with their error."""
+    ids = np.array([s.plant.j for s in live], dtype=np.int32)
+    raised: dict[int, str] = {}
+    try:
+        batch.step(ids=ids, nstep=k, stage=_ACC)
+    except mujoco.batch.SimulationError as exc:
+        # The members that raised kept their state; the others ran to completion.
+        raised = {int(j): batch.error(int(j)) for j in exc.ids}
+    still = []
     for s in live:
         try:
-            s.loop.check_states(n)
-            s.loop.finish_rows(s.loop.flushed, n)
-            s.result = _finish(s, s.loop.traj, keep)
+            try:
+                if s.plant.j in raised:
+                    raise PlantError(f"MuJoCo raised: {raised[s.plant.j]}")
+                s.plant.stepped(times[i + 1])
+            except PlantError as exc:
+                s.loop.physics_failed(exc, i)
+            if i & 63 == 63:
+                s.loop.every_64(i + 1)
+            still.append(s)
         except (ControllerError, DivergenceError) as exc:
             s.result = _failed(s.index, s.member, exc)
-    on_done(len(slots))
+    return still
+
+
+def _vectorized(slots: list[_Slot], batch: Any, blocks: dict[str, np.ndarray], controller: Any) -> None:
+    """Every member's sample in a few array operations, the controllers' through ``step_batch``.
+
+    The arithmetic per member is the single run's: the same sensor slice plus the same noise, the
+    controller's batched step (equal to its scalar step by its own contract), the same clamp.
+    """
+    first = slots[0]
+    n, k = first.setup.episode.n_samples, first.setup.connection.nstep
+    times = first.loop._times
+    nx = first.plant.state_size
+    X, Y, U, R = blocks["state"], blocks["output"], blocks["input"], blocks["reference"]
+    E, S = blocks.get("estimate"), blocks.get("signal")
+    noise = np.stack([s.setup.episode.noise for s in slots])
+    states = batch.state[:, 1 : 1 + nx]
+    sensors, sensor_slice = batch.bind("sensordata"), first.plant._sensor_slice
+    outputs = first.plant.outputs
+    wrap = outputs.wrap_rows if first.plant._wrap else np.zeros(0, dtype=int)
+    ctrl, ctrl_index = batch.bind("ctrl"), first.plant.ctrl_index
+    force, clock = batch.bind("qfrc_applied"), batch.bind("time")
+    out_index, ref_index = first.setup.connection.output_index, first.setup.connection.reference_index
+    events, half_step = first.loop.events, 0.5 * first.plant.timestep
+    shape = (len(slots), first.setup.connection.n_returned)
+    alive = np.ones(len(slots), dtype=bool)
+
+    def drop(j: int, exc: ReglabError) -> None:
+        slots[j].result = _failed(slots[j].index, slots[j].member, exc)
+        alive[j] = False
+
+    for i in range(n):
+        live = np.flatnonzero(alive)
+        if live.size == 0:
+            return
+        X[live, i] = states[live]
+        if sensor_slice is not None:
+            Y[live, i] = sensors[live, sensor_slice] + noise[live, i]
+        else:  # as OutputMap.read, then the noise, then the wrap: the scalar plant's operations
+            block = np.empty((live.size, Y.shape[2]))
+            block[:, outputs.sensor_rows] = sensors[live][:, outputs.sensor_index]
+            block[:, outputs.state_rows] = X[live, i][:, outputs.state_index]
+            block += noise[live, i]
+            Y[live, i] = block
+        if wrap.size:
+            sample, where = Y[:, i], np.ix_(live, wrap)
+            sample[where] = (sample[where] + math.pi) % (2.0 * math.pi) - math.pi
+        t = times[i]
+        y = Y[:, i] if out_index is None else Y[:, i][:, out_index]
+        r = R[:, i] if ref_index is None else R[:, i][:, ref_index]
+        try:
+            u = controller.step_batch(t, y, r)
+        except (Exception, SystemExit) as exc:
+            for j in live:
+                try:
+                    slots[j].loop.controller_failed(exc, t, i, "step_batch")
+                except ControllerError as error:
+                    drop(int(j), error)
+            return
+        if type(u) is not np.ndarray or u.dtype != np.float64 or u.shape != shape:
+            wrong = ControllerError(f"{type(controller).__name__}.step_batch returned {u!r:.60} at t = {t:.6g} s")
+            for j in live:
+                drop(int(j), wrong)
+            return
+        U[live, i] = u[live]
+        finite = np.isfinite(u[live]).all(axis=1)
+        for j in live[~finite]:
+            try:
+                slots[j].loop.non_finite(u[j], t, i)
+            except ControllerError as error:
+                drop(int(j), error)
+        live = live[finite]
+        if E is not None:
+            E[live, i] = controller.state_estimates[live]
+        if S is not None:
+            S[live, i] = controller.signals_batch()[live]
+        if i == n - 1 or live.size == 0:
+            return
+        for channel, value in events.get(i, ()):
+            force[live, channel] = value
+        if ctrl_index is None:
+            ctrl[live] = u[live]
+        else:
+            ctrl[np.ix_(live, ctrl_index)] = u[live]
+        try:
+            batch.step(ids=live.astype(np.int32), nstep=k, stage=_ACC)
+        except mujoco.batch.SimulationError as exc:
+            for j in exc.ids:
+                try:
+                    slots[int(j)].loop.physics_failed(PlantError(f"MuJoCo raised: {batch.error(int(j))}"), i)
+                except DivergenceError as error:
+                    drop(int(j), error)
+            live = np.flatnonzero(alive)
+        for j in live[clock[live] < times[i + 1] - half_step]:
+            try:
+                slots[j].plant.stepped(times[i + 1])
+            except PlantError as exc:
+                try:
+                    slots[j].loop.physics_failed(exc, i)
+                except DivergenceError as error:
+                    drop(int(j), error)
+        if i & 63 == 63:
+            for j in np.flatnonzero(alive):
+                try:
+                    slots[j].loop.every_64(i + 1)
+                except (ControllerError, DivergenceError) as error:
+                    drop(int(j), error)
 
 
 @with_one_blas_thread
@@ -344,7 +523,7 @@ def run_members(
             raise ReglabError(f"members must be reglab.engine.Member objects; got {type(m).__name__}")
     results: list[MemberResult | None] = [None] * len(members)
     meter = _Progress(f"{lab} sweep", max(len(members), 1), progress)
-    groups: dict[tuple[Any, ...], list[_Slot]] = {}
+    groups: dict[tuple[Any, ...], list[tuple[int, Member, RunSetup]]] = {}
     cache = SetupCache()
     for index, member in enumerate(members):
         try:
@@ -368,26 +547,16 @@ def run_members(
             results[index] = _run_alone(index, member, setup, keep_trajectories)
             meter.advance(1)
             continue
-        groups.setdefault(_group_key(setup), []).append(_slot(index, member, setup))
-    for slots in groups.values():
-        for start in range(0, len(slots), chunk):
-            part = slots[start : start + chunk]
-            for j, s in enumerate(part):
-                s.plant.j = j
-            _lockstep(part, nthread, keep_trajectories, meter.advance)
-            for s in part:
-                results[s.index] = s.result
+        groups.setdefault(_group_key(setup), []).append((index, member, setup))
+    for entries in groups.values():
+        for start in range(0, len(entries), chunk):
+            for result in _lockstep(entries[start : start + chunk], nthread, keep_trajectories, meter.advance):
+                results[result.index] = result
     meter.advance(0, force=len(members) > 0 and _time.perf_counter() - meter.start >= 1.0)
     out = [r for r in results if r is not None]
     if len(out) != len(members):
         raise RuntimeError("run_members: a member has no result")
     return out
-
-
-def _slot(index: int, member: Member, setup: RunSetup) -> _Slot:
-    plant = _MemberPlant(setup.lab, 0)
-    loop = _ClosedLoop(setup.lab, setup.connection, setup.episode, None, False, FLUSH_EVERY, plant=plant)
-    return _Slot(index, member, setup, loop, plant)
 
 
 def _run_alone(index: int, member: Member, setup: RunSetup, keep: bool) -> MemberResult:

@@ -375,18 +375,25 @@ class Lab(ABC, Generic[P]):
 
     def point_state(self, point: OperatingPoint) -> np.ndarray:
         """``[qpos, qvel, act]`` of an operating point, the model's defaults filled in."""
-        m = self.mujoco_model()
-        data = mujoco.MjData(m)
-        point.apply(m, data)
-        return np.concatenate([data.qpos, data.qvel, data.act])
+        return self._point(point)[0].copy()
 
     def point_input(self, point: OperatingPoint) -> np.ndarray:
         """``ctrl`` of an operating point (in the lab's input order)."""
-        m = self.mujoco_model()
-        data = mujoco.MjData(m)
-        point.apply(m, data)
-        index = self.input_order()
-        return data.ctrl.copy() if index is None else data.ctrl[index].copy()
+        return self._point(point)[1].copy()
+
+    def _point(self, point: OperatingPoint) -> tuple[np.ndarray, np.ndarray]:
+        # An mjData costs more than the rest of a run's set-up on a small model; a sweep's members share
+        # their lab, so the state and input of each point are worked out once per lab.
+        cache = self.__dict__.setdefault("_point_cache", {})
+        found = cache.get(id(point))
+        if found is None or found[0] is not point:
+            m = self.mujoco_model()
+            data = mujoco.MjData(m)
+            point.apply(m, data)
+            index = self.input_order()
+            ctrl = data.ctrl.copy() if index is None else data.ctrl[index].copy()
+            found = cache[id(point)] = (point, np.concatenate([data.qpos, data.qvel, data.act]), ctrl)
+        return found[1], found[2]
 
     # -------------------------------------------------------------- scenarios
     @abstractmethod

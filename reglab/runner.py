@@ -132,12 +132,15 @@ class _ClosedLoop:
         progress: bool,
         flush_every: int,
         plant: Plant | None = None,
+        trajectory: Trajectory | None = None,
     ):
         self.lab, self.connection, self.episode = lab, connection, episode
         self.recorder, self.flush_every = recorder, flush_every
         self.name = connection.name
         n = episode.n_samples
-        self.traj = Trajectory.allocate(n, episode.sample_time, layout(lab, connection))
+        if trajectory is None:
+            trajectory = Trajectory.allocate(n, episode.sample_time, layout(lab, connection))
+        self.traj = trajectory
         self.X, self.U, self.Y = self.traj.values("state"), self.traj.values("input"), self.traj.values("output")
         self.R = self.traj.values("reference")
         self.R[:] = episode.references()

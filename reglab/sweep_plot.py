@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from reglab.plot import DPI, check_plot_path
 
 if TYPE_CHECKING:
-    from reglab.sweep import SweepResult
+    from reglab.sweeps import SweepResult
 
 _PASS, _FAIL = "tab:green", "tab:red"
 

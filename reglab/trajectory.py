@@ -56,6 +56,23 @@ class Trajectory:
         }
         return cls(np.arange(n_samples) * sample_time, groups, sample_time)
 
+    @classmethod
+    def allocate_many(
+        cls, count: int, n_samples: int, sample_time: float, layout: Mapping[str, tuple[Sequence[str], Sequence[str]]]
+    ) -> tuple[list[Trajectory], dict[str, np.ndarray]]:
+        """``count`` trajectories whose buffers are rows of one (count, n_samples, columns) block per group.
+
+        For the lock-step engine: a sample of every member is then one assignment.  Returns the
+        trajectories and the blocks ``{group: array}``.
+        """
+        blocks = {g: np.full((count, n_samples, len(names)), np.nan) for g, (names, _) in layout.items()}
+        time = np.arange(n_samples) * sample_time
+        out = []
+        for j in range(count):
+            groups = {g: _Group(list(names), list(units), blocks[g][j]) for g, (names, units) in layout.items()}
+            out.append(cls(time.copy(), groups, sample_time))
+        return out, blocks
+
     def truncated(self, n_rows: int) -> Trajectory:
         """The first ``n_rows`` rows (views, not copies)."""
         groups = {g: _Group(v.names, v.units, v.values[:n_rows]) for g, v in self._groups.items()}

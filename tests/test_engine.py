@@ -177,3 +177,49 @@ def test_bad_arguments_are_refused_by_name(kwargs, words):
     arguments = {"lab": "pendulum", "members": [Member()], **kwargs}
     with pytest.raises(reglab.ReglabError, match=words):
         run_members(arguments.pop("lab"), arguments.pop("members"), **arguments)
+
+
+@pytest.mark.parametrize(("lab", "scenario"), [("pendulum", None), ("tanks", None), ("tanks", "integral")])
+def test_the_labs_own_observers_step_as_one_batch_and_stay_bit_for_bit(lab, scenario, monkeypatch):
+    # The vectorized tick (BatchedObserverStateFeedback.step_batch) runs these members, not a loop over them.
+    import reglab.engine as engine
+
+    used = []
+    original = engine._vectorized
+    monkeypatch.setattr(engine, "_vectorized", lambda *a: used.append(a) or original(*a))
+    told, values = TOLD[lab]
+    members = [Member(seed=7), Member(overrides={told: values[0]}, seed=8), Member(overrides={told: values[1]}, seed=9)]
+    results = run_members(lab, members, scenario=scenario, keep_trajectories=True)
+    assert len(used) == 1
+    for member, result in zip(members, results, strict=True):
+        assert_same_as_single_run(lab, scenario, result, overrides=dict(member.overrides) or None, seed=member.seed)
+
+
+def test_the_batched_observer_is_its_members_scalar_observers():
+    from reglab.controllers.state_feedback import ObserverStateFeedback
+
+    from reglab.runner import prepare
+
+    # Three tanks controllers with integral action (and its anti-windup), for different weights; clamped inputs.
+    setups = [prepare("tanks", "integral", overrides={"q_level": q}) for q in (300.0, 1000.0, 3000.0)]
+    scalar = [s.controller for s in setups]
+    for c in scalar:
+        c.reset()
+    batched = ObserverStateFeedback.batched([copy_of(c) for c in scalar])
+    rng = np.random.default_rng(0)
+    ny, nr = scalar[0]._sizes[2], scalar[0]._sizes[3]
+    for k in range(200):
+        Y = rng.uniform(0.0, 2.0, size=(3, ny))
+        R = np.full((3, nr), 1.0 + 0.5 * (k > 100))
+        U = batched.step_batch(k * 1.0, Y, R)
+        for j, c in enumerate(scalar):
+            np.testing.assert_array_equal(U[j], c.step(k * 1.0, Y[j], R[j]))
+            np.testing.assert_array_equal(batched.state_estimates[j], c.state_estimate)
+            np.testing.assert_array_equal(batched.signals_batch()[j], c.signals())
+    assert (U == np.stack([c.high for c in scalar])).any()  # the clamp was exercised
+
+
+def copy_of(controller):
+    import copy
+
+    return copy.deepcopy(controller)
