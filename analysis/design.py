@@ -29,6 +29,7 @@ from reglab.analysis.riccati import solve_are
 
 from reglab.checks import as_matrix, sample_time
 from reglab.errors import ReglabError, RiccatiError
+from reglab.memo import memoized
 
 __all__ = [
     "KalmanDesign",
@@ -294,6 +295,7 @@ def _noise(plant: control.StateSpace, R1: Any, R2: Any, N: Any) -> tuple[np.ndar
     return N, R1, R2
 
 
+@memoized
 def lq(
     plant: control.StateSpace, Q1: ArrayLike, Q2: ArrayLike, *, M: ArrayLike | None = None, method: str = "eigenvectors"
 ) -> LQDesign:
@@ -335,6 +337,7 @@ def lq(
     return LQDesign(L, S, np.linalg.eigvals(A - B @ L), Q1, Q2, None)
 
 
+@memoized
 def discrete_lq(
     Ad: ArrayLike,
     Bd: ArrayLike,
@@ -476,6 +479,7 @@ def _filter_message(message: str) -> str:
     return f"the Kalman filter's Riccati equation (the dual LQ problem of (A^T, C^T)): {message}"
 
 
+@memoized
 def kalman(
     plant: control.StateSpace, R1: ArrayLike, R2: ArrayLike, *, N: ArrayLike | None = None, method: str = "eigenvectors"
 ) -> KalmanDesign:
@@ -548,6 +552,7 @@ def _dkalman(
     return KalmanDesign(K, Mf, P, poles, R1, R2, dt)
 
 
+@memoized
 def zoh(plant: control.StateSpace, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """``(Ad, Bd)``: the plant's zero-order-hold discretization at sample time ``dt`` (python-control's ``c2d``).
 
@@ -629,6 +634,7 @@ def sampled_noise(plant: control.StateSpace, R1: ArrayLike, dt: float, *, N: Arr
     return (Qd + Qd.T) / 2
 
 
+@memoized
 def sampled_lq(
     plant: control.StateSpace, Q1: ArrayLike, Q2: ArrayLike, dt: float, *, M: ArrayLike | None = None
 ) -> LQDesign:
@@ -648,6 +654,7 @@ def sampled_lq(
     return discrete_lq(Ad, Bd, Wd[:n, :n], Wd[n:, n:], N=Wd[:n, n:], dt=dt, Q1=Q1, Q2_reported=Q2)
 
 
+@memoized
 def sampled_kalman(
     plant: control.StateSpace, R1: ArrayLike, R2: ArrayLike, dt: float, *, N: ArrayLike | None = None
 ) -> KalmanDesign:

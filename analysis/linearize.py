@@ -28,6 +28,7 @@ import numpy as np
 
 from reglab.checks import number, sample_time
 from reglab.errors import ReglabError
+from reglab.memo import memoized
 
 __all__ = ["OperatingPoint", "continuous_dynamics", "linearize", "linearize_discrete", "sensor_indices"]
 
@@ -191,6 +192,7 @@ def continuous_dynamics(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarra
     return np.concatenate([data.qvel, data.qacc, data.act_dot])
 
 
+@memoized
 def linearize(
     model: mujoco.MjModel,
     point: OperatingPoint | None = None,
@@ -264,6 +266,7 @@ def linearize(
     return _named(A, B, C, D, 0, m, state_names, input_names, output_names or default_outputs)
 
 
+@memoized
 def linearize_discrete(
     model: mujoco.MjModel,
     point: OperatingPoint | None = None,

@@ -27,6 +27,7 @@ single ``PID`` a controller for a SISO lab.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
@@ -165,6 +166,13 @@ class PID(ControllerBase):
         """The P, I and D terms and the unclamped output of the latest sample."""
         return self._last
 
+    @classmethod
+    def batched(cls, members: Sequence[PID]) -> BatchedPID | None:
+        """One object stepping all ``members`` (just reset, without a bumpless start) at once; else None."""
+        if any(type(m) is not cls or m._bumpless is not None or m._last_ed is not None for m in members):
+            return None
+        return BatchedPID(members)
+
     @property
     def design(self) -> dict[str, Any]:
         return {
@@ -179,3 +187,43 @@ class PID(ControllerBase):
             "u_max": self.u_max,
             "sample_time": self.sample_time,
         }
+
+
+class BatchedPID:
+    """B :class:`PID` channels stepped together: ``step_batch(t, Y, R) -> U`` with one column each.
+
+    The same IEEE operations as :meth:`PID.update`, in the same order, on arrays of the members'
+    gains and states, so each member's output and signals are bit for bit its scalar PID's (tested).
+    Made by :meth:`PID.batched` from members that were just reset.
+    """
+
+    def __init__(self, members: Sequence[PID]):
+        def column(name: str) -> np.ndarray:
+            return np.array([float(getattr(m, name)) for m in members])
+
+        self.kp, self.ki, self.b, self.c, self.kt = (column(k) for k in ("kp", "ki", "b", "c", "kt"))
+        self.h, self.u_min, self.u_max = column("sample_time"), column("u_min"), column("u_max")
+        self._ad, self._bd = column("_ad"), column("_bd")
+        self.integral, self.derivative = column("integral"), column("derivative")
+        self._last_ed: np.ndarray | None = None
+        self._signals = np.zeros((len(members), 4))
+
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Every member's sample: ``Y`` (B, 1) and ``R`` (B, 1) to the outputs (B, 1)."""
+        r, y = R[:, 0], Y[:, 0]
+        e = r - y
+        ed = self.c * r - y
+        if self._last_ed is None:
+            self._last_ed = ed
+        self.derivative = self._ad * self.derivative + self._bd * (ed - self._last_ed)
+        self._last_ed = ed
+        p = self.kp * (self.b * r - y)
+        v = p + self.integral + self.derivative
+        u = np.minimum(np.maximum(v, self.u_min), self.u_max)
+        self._signals = np.stack([p, self.integral, self.derivative, v], axis=1)
+        self.integral = self.integral + self.h * (self.ki * e + self.kt * (u - v))
+        return u[:, None]
+
+    def signals_batch(self) -> np.ndarray:
+        """Every member's P, I and D terms and unclamped output, (B, 4)."""
+        return self._signals

@@ -194,6 +194,49 @@ class CheckResult:
         }
 
 
+def _outcomes(
+    nominal: Lab, task: str, controller: Any, draws: list[Variation], progress: bool, by_name: bool
+) -> list[Any]:
+    """Each variation's ``(controller name, passed, metrics, spec rows)``, or the error that stopped it.
+
+    On the lock-step engine (:mod:`reglab.engine`: every variation is bit for bit its single run) when
+    the lab, given by name, has a MuJoCo model and the controller is the lab's own, a class or
+    ``FILE:CLASS``; one run after another for an instance (it is one object: it cannot be in every
+    variation at once), a lab given as an object (it may be more than its parameters) or an LTI lab.
+    An error that is not the variation's own (a controller that cannot be made) is raised.
+    """
+    from reglab.runner import run
+
+    if by_name and nominal.model is not None and (controller is None or isinstance(controller, str | type)):
+        from reglab.engine import Member, run_members
+
+        if progress:
+            print(f"reglab: check {nominal.name}/{task}: {len(draws)} variations in lock-step", file=sys.stderr)
+        told = nominal.params.as_dict()
+        members = [Member(overrides=told, plant=v.plant, initial=v.initial, seed=v.seed) for v in draws]
+        results = run_members(nominal.name, members, scenario=task, params=nominal.parameter_set, controller=controller)
+        out: list[Any] = []
+        for r in results:
+            if r.error is None:
+                out.append((r.controller, r.passed, r.metrics, r.spec))
+            elif r.error_type in ("DivergenceError", "ControllerError"):
+                out.append(ReglabError(r.error))
+            else:
+                raise ReglabError(r.error)
+        return out
+    out = []
+    for v in draws:
+        if progress:
+            print(f"reglab: check {nominal.name}/{task}: variation {v.index + 1}/{len(draws)}", file=sys.stderr)
+        try:
+            result = run(nominal, task, seed=v.seed, controller=controller, plant=v.plant, initial=v.initial)
+        except (DivergenceError, ControllerError) as exc:
+            out.append(exc)
+            continue
+        out.append((result.controller, result.passed, result.metrics, result.spec))
+    return out
+
+
 @with_one_blas_thread
 def check(
     lab: str | Lab,
@@ -224,7 +267,6 @@ def check(
         The fraction of variations that must pass their whole spec (1: all of them).
     """
     from reglab.registry import as_lab
-    from reglab.runner import run
 
     nominal = as_lab(lab, params, None)
     check_seed = as_seed(seed, "seed")
@@ -238,25 +280,16 @@ def check(
     outcomes: list[dict[str, Any]] = []
     values: dict[str, list[tuple[float, int, bool]]] = {r.metric: [] for r in scenario.spec}
     name = "default"
-    for v in draws:
-        if progress:
-            print(
-                f"reglab: check {nominal.name}/{scenario.name}: variation {v.index + 1}/{n}",
-                file=sys.stderr,
-                flush=True,
-            )
-        try:
-            result = run(nominal, scenario.name, seed=v.seed, controller=controller, plant=v.plant, initial=v.initial)
-        except (DivergenceError, ControllerError) as exc:
-            outcomes.append({"index": v.index, "seed": v.seed, "passed": False, "error": str(exc), "metrics": {}})
+    results = _outcomes(nominal, scenario.name, controller, draws, progress, isinstance(lab, str))
+    for v, outcome in zip(draws, results, strict=True):
+        if isinstance(outcome, ReglabError):
+            outcomes.append({"index": v.index, "seed": v.seed, "passed": False, "error": str(outcome), "metrics": {}})
             for metric in values:
                 values[metric].append((math.nan, v.index, False))
             continue
-        name = result.controller
-        outcomes.append(
-            {"index": v.index, "seed": v.seed, "passed": result.passed, "error": "", "metrics": dict(result.metrics)}
-        )
-        for row in result.spec:
+        name, passed, metrics, spec = outcome
+        outcomes.append({"index": v.index, "seed": v.seed, "passed": passed, "error": "", "metrics": dict(metrics)})
+        for row in spec:
             values[row.name].append((row.value, v.index, row.passed))
     definitions = {m.name: m for m in scenario.metric_definitions(nominal)}
     rows = []

@@ -39,6 +39,7 @@ import numpy as np
 
 from reglab.errors import ControllerError, DivergenceError, ReglabError
 from reglab.lab import Lab
+from reglab.memo import design_memo
 from reglab.plant import _BAD_STATE_WARNINGS, MujocoPlant, PlantError
 from reglab.runner import FLUSH_EVERY, RunSetup, SetupCache, _ClosedLoop, layout, prepare
 from reglab.spec import SpecRow
@@ -90,6 +91,7 @@ class MemberResult:
     error_type: str | None = None
     trajectory: Trajectory | None = None
     report: dict[str, Any] = field(default_factory=dict)  #: what the scenario reports beside its metrics
+    controller: str = ""  #: the controller's name, as a single run reports it
 
 
 class _MemberPlant(MujocoPlant):
@@ -207,7 +209,16 @@ def _judged(index: int, member: Member, setup: RunSetup, traj: Trajectory, keep:
     metrics, rows = setup.judge(traj)
     passed = all(r.passed for r in rows)
     report = dict(setup.episode.report)
-    return MemberResult(index, member, metrics, rows, passed, trajectory=traj if keep else None, report=report)
+    return MemberResult(
+        index,
+        member,
+        metrics,
+        rows,
+        passed,
+        trajectory=traj if keep else None,
+        report=report,
+        controller=setup.connection.name,
+    )
 
 
 def _group_key(setup: RunSetup) -> tuple[Any, ...]:
@@ -521,6 +532,24 @@ def run_members(
     for m in members:
         if not isinstance(m, Member):
             raise ReglabError(f"members must be reglab.engine.Member objects; got {type(m).__name__}")
+    with design_memo():
+        return _run_members(
+            lab, members, scenario, params, controller, duration, nthread, chunk, keep_trajectories, progress
+        )
+
+
+def _run_members(
+    lab: str,
+    members: list[Member],
+    scenario: str | None,
+    params: str | None,
+    controller: Any,
+    duration: float | None,
+    nthread: int,
+    chunk: int,
+    keep_trajectories: bool,
+    progress: bool,
+) -> list[MemberResult]:
     results: list[MemberResult | None] = [None] * len(members)
     meter = _Progress(f"{lab} sweep", max(len(members), 1), progress)
     groups: dict[tuple[Any, ...], list[tuple[int, Member, RunSetup]]] = {}

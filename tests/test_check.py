@@ -143,3 +143,13 @@ def test_the_variation_to_repeat_is_the_worst_of_the_first_failing_row():
     assert f"repeat variation {first_failing.worst_variation}:" in result.table()
     values = [o["metrics"][first_failing.name] for o in result.outcomes]
     assert values[first_failing.worst_variation] == max(values)  # a <= bound: the worst is the largest
+
+
+@pytest.mark.parametrize("lab", ["tanks", "furuta"])
+def test_check_on_the_engine_is_check_one_run_after_another(lab):
+    # By name, the variations run in lock-step (reglab.engine); given as an object, one reglab.run each.
+    engine = check(lab, variations=3, seed=4)
+    alone = check(reglab.load_lab(lab), variations=3, seed=4)
+    assert engine.outcomes == alone.outcomes
+    assert engine.rows == alone.rows
+    assert engine.controller == alone.controller

@@ -179,9 +179,11 @@ def test_bad_arguments_are_refused_by_name(kwargs, words):
         run_members(arguments.pop("lab"), arguments.pop("members"), **arguments)
 
 
-@pytest.mark.parametrize(("lab", "scenario"), [("pendulum", None), ("tanks", None), ("tanks", "integral")])
-def test_the_labs_own_observers_step_as_one_batch_and_stay_bit_for_bit(lab, scenario, monkeypatch):
-    # The vectorized tick (BatchedObserverStateFeedback.step_batch) runs these members, not a loop over them.
+@pytest.mark.parametrize(
+    ("lab", "scenario"), [("pendulum", None), ("tanks", None), ("tanks", "integral"), ("dc_motor", None)]
+)
+def test_the_labs_own_controllers_step_as_one_batch_and_stay_bit_for_bit(lab, scenario, monkeypatch):
+    # The vectorized tick (the controllers' step_batch) runs these members, not a loop over them.
     import reglab.engine as engine
 
     used = []
@@ -223,3 +225,31 @@ def copy_of(controller):
     import copy
 
     return copy.deepcopy(controller)
+
+
+def test_the_batched_pid_is_its_members_scalar_pids():
+    from reglab.controllers.pid import PID
+
+    # Gains, filters, setpoint weights and limits that differ per member; a reference step that saturates.
+    scalar = [
+        PID(2.0, 4.0, 0.1, sample_time=0.01, tf=0.02, b=0.8, c=0.5, u_min=-1.0, u_max=1.0),
+        PID(5.0, 1.0, 0.0, sample_time=0.01, u_min=-3.0, u_max=3.0),
+        PID(0.5, 0.0, 0.2, sample_time=0.02, tf=0.0, kt=3.0),
+    ]
+    batched = PID.batched([copy_of(c) for c in scalar])
+    assert batched is not None
+    rng = np.random.default_rng(1)
+    saturated = False
+    for k in range(300):
+        Y = rng.normal(0.0, 0.3, size=(3, 1))
+        R = np.full((3, 1), 2.0 if k > 50 else 0.0)
+        U = batched.step_batch(0.01 * k, Y, R)
+        for j, c in enumerate(scalar):
+            assert U[j, 0] == c.step(0.01 * k, Y[j], R[j])
+            assert tuple(batched.signals_batch()[j]) == c.signals()
+            saturated |= U[j, 0] in (c.u_min, c.u_max)
+    assert saturated  # the anti-windup path was exercised
+    # A PID started bumplessly (a supervisor's switch) is stepped on its own.
+    bumpless = PID(1.0, 1.0, sample_time=0.01)
+    bumpless.reset(u0=0.5, y0=0.0, r0=0.0)
+    assert PID.batched([bumpless, PID(1.0, sample_time=0.01)]) is None

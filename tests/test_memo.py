@@ -1,0 +1,66 @@
+"""reglab.memo: a sweep's designs and linearizations are computed once per distinct input, and only then."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reglab.engine import Member, run_members
+from reglab.memo import design_memo, memoized
+
+calls: list[tuple] = []
+
+
+@memoized
+def scaled(A, factor, *, plant=None):
+    calls.append((A.copy(), factor))
+    return {"A": A * factor}
+
+
+@pytest.fixture(autouse=True)
+def fresh():
+    calls.clear()
+
+
+def test_outside_a_memo_every_call_computes():
+    A = np.eye(2)
+    scaled(A, 2.0)
+    scaled(A, 2.0)
+    assert len(calls) == 2
+
+
+def test_inside_a_memo_equal_arguments_compute_once_and_each_caller_gets_its_own_copy():
+    A = np.eye(2)
+    with design_memo():
+        first = scaled(A, 2.0)
+        first["A"][0, 0] = 99.0  # the caller's copy; the remembered result is untouched
+        second = scaled(A.copy(), 2.0)
+        assert len(calls) == 1 and second["A"][0, 0] == 2.0
+        # Values that differ in their last bit, or only in the sign of a zero, are other arguments.
+        scaled(A, np.nextafter(2.0, 3.0))
+        scaled(np.array([[-0.0, 0.0], [0.0, 1.0]]) + A, 2.0)
+        scaled(-0.0 * A, 2.0)
+        scaled(0.0 * A, 2.0)
+        assert len(calls) == 5
+    scaled(A, 2.0)  # the memo is gone with its block
+    assert len(calls) == 6
+
+
+def test_an_argument_that_cannot_be_a_key_is_computed_every_time():
+    A = np.eye(2)
+    with design_memo():
+        scaled(A, 2.0, plant=object())
+        scaled(A, 2.0, plant=object())
+    assert len(calls) == 2
+
+
+def test_a_gain_sweep_linearizes_once_and_designs_the_kalman_filter_once():
+    # The engine's memo joins an outer one: its store then shows what was computed, one entry per computation.
+    members = [Member(overrides={"q_theta": q}, seed=k) for k, q in enumerate((500.0, 1000.0, 2000.0))]
+    with design_memo() as store:
+        results = run_members("pendulum", members)
+    assert all(r.error is None for r in results)
+    computed = [key[1] for key in store]
+    assert computed.count("linearize") == 1  # one plant, one operating point
+    assert computed.count("sampled_kalman") == 1  # one noise model
+    assert computed.count("sampled_lq") == 3  # one per weight
