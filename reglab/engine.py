@@ -4,8 +4,9 @@ A sweep runs hundreds of *members*: the same lab and scenario with other
 parameter values, true plants, initial states or noise seeds.  Run one by one
 (:func:`reglab.run` in a loop), each member pays its own physics calls and
 Python loop.  :func:`run_members` instead steps all members' physics together
-on :class:`mujoco.batch.Batch` (C threads, the GIL released; each member keeps
-its own MjData, warmstart and plugin config), and between steps runs each
+on a :class:`reglab.physics_batch.PhysicsBatch` (today ``mujoco.batch.Batch``: C
+threads, the GIL released; each member keeps its own MjData, warmstart and plugin
+config), and between steps runs each
 member's controller, sample by sample, as a single run does.
 
 Each member is *the* single run with the same settings: its noise stream, its
@@ -34,12 +35,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import mujoco
-import mujoco.batch
 import numpy as np
 
 from reglab.errors import ControllerError, DivergenceError, ReglabError
 from reglab.lab import Lab
 from reglab.memo import design_memo
+from reglab.physics_batch import PhysicsBatch, make_physics_batch
 from reglab.plant import _BAD_STATE_WARNINGS, MujocoPlant, PlantError
 from reglab.runner import FLUSH_EVERY, RunSetup, SetupCache, _ClosedLoop, layout, prepare
 from reglab.spec import SpecRow
@@ -49,7 +50,6 @@ from reglab.trajectory import Trajectory
 __all__ = ["Member", "MemberResult", "run_members"]
 
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
-_ACC = mujoco.mjtStage.mjSTAGE_ACC
 
 
 @dataclass(frozen=True)
@@ -107,19 +107,18 @@ class _MemberPlant(MujocoPlant):
         super().__init__(lab.mujoco_model(), lab.output_map(), ctrl_index=lab.input_order(), data=data)
         self.j = j
 
-    def attach(self, batch: Any) -> None:
-        self.batch = batch
-        self.row = batch.state[self.j]
-        self.x_view = self.row[1 : 1 + self.state_size]  # mjSTATE_INTEGRATION: time, qpos, qvel, act, ...
-        self.time_view = batch.bind("time")
-        self.ctrl_row = batch.bind("ctrl")[self.j]
-        self.force_row = batch.bind("qfrc_applied")[self.j]
-        self.sensordata = batch.bind("sensordata")[self.j]
-        self.warning_row = batch.warning[self.j]
+    def attach(self, physics: PhysicsBatch) -> None:
+        self.physics = physics
+        self.x_view = physics.states[self.j]
+        self.time_view = physics.time
+        self.ctrl_row = physics.ctrl[self.j]
+        self.force_row = physics.applied_forces[self.j]
+        self.sensordata = physics.sensordata[self.j]
+        self.warning_row = physics.warnings[self.j]
 
     def write_initial_state(self) -> None:
-        """After :meth:`reset` (on the member's own MjData): the integration state into the batch's row."""
-        mujoco.mj_getState(self.model, self.data, self.row, _INTEGRATION)
+        """After :meth:`reset` (on the member's own MjData): the member starts there in the batch."""
+        self.physics.load(self.j, self.model, self.data)
 
     def _warning_counts(self) -> tuple[int, ...]:
         if not hasattr(self, "warning_row"):
@@ -251,8 +250,7 @@ def _lockstep(
             setup.lab, setup.connection, setup.episode, None, False, FLUSH_EVERY, plant=plant, trajectory=trajectory
         )
         slots.append(_Slot(index, member, setup, loop, plant))
-    batch = mujoco.batch.Batch(slots[0].plant.model, len(slots), nthread=nthread, persistent=True)
-    batch.set_models([s.plant.model for s in slots])
+    batch = make_physics_batch([s.plant.model for s in slots], nthread)
     for s in slots:
         s.plant.attach(batch)
     live: list[_Slot] = []
@@ -265,7 +263,7 @@ def _lockstep(
         except (ControllerError, DivergenceError) as exc:
             s.result = _failed(s.index, s.member, exc)
     if live:
-        batch.forward(ids=np.array([s.plant.j for s in live]), stage=_ACC)
+        batch.forward(np.array([s.plant.j for s in live]))
         for s in live:
             s.plant._warnings = s.plant._warning_counts()
         batched = _batched_controller(slots) if same_layout and len(live) == len(slots) else None
@@ -320,7 +318,7 @@ def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
 
 
-def _member_by_member(live: list[_Slot], batch: Any) -> None:
+def _member_by_member(live: list[_Slot], batch: PhysicsBatch) -> None:
     """Each member's controller stepped in turn (a student's controller, or any without a batched step)."""
     first = live[0]
     n, k = first.setup.episode.n_samples, first.setup.connection.nstep
@@ -344,15 +342,10 @@ def _member_by_member(live: list[_Slot], batch: Any) -> None:
         live = _step_physics(live, batch, i, k, times)
 
 
-def _step_physics(live: list[_Slot], batch: Any, i: int, k: int, times: list[float]) -> list[_Slot]:
+def _step_physics(live: list[_Slot], batch: PhysicsBatch, i: int, k: int, times: list[float]) -> list[_Slot]:
     """Step the live members from sample ``i`` to ``i + 1``; those that went bad leave, with their error."""
-    ids = np.array([s.plant.j for s in live], dtype=np.int32)
-    raised: dict[int, str] = {}
-    try:
-        batch.step(ids=ids, nstep=k, stage=_ACC)
-    except mujoco.batch.SimulationError as exc:
-        # The members that raised kept their state; the others ran to completion.
-        raised = {int(j): batch.error(int(j)) for j in exc.ids}
+    # The members that raised kept their state; the others ran to completion.
+    raised = batch.step(np.array([s.plant.j for s in live]), k)
     still = []
     for s in live:
         try:
@@ -370,7 +363,7 @@ def _step_physics(live: list[_Slot], batch: Any, i: int, k: int, times: list[flo
     return still
 
 
-def _vectorized(slots: list[_Slot], batch: Any, blocks: dict[str, np.ndarray], controller: Any) -> None:
+def _vectorized(slots: list[_Slot], batch: PhysicsBatch, blocks: dict[str, np.ndarray], controller: Any) -> None:
     """Every member's sample in a few array operations, the controllers' through ``step_batch``.
 
     The arithmetic per member is the single run's: the same sensor slice plus the same noise, the
@@ -379,16 +372,15 @@ def _vectorized(slots: list[_Slot], batch: Any, blocks: dict[str, np.ndarray], c
     first = slots[0]
     n, k = first.setup.episode.n_samples, first.setup.connection.nstep
     times = first.loop._times
-    nx = first.plant.state_size
     X, Y, U, R = blocks["state"], blocks["output"], blocks["input"], blocks["reference"]
     E, S = blocks.get("estimate"), blocks.get("signal")
     noise = np.stack([s.setup.episode.noise for s in slots])
-    states = batch.state[:, 1 : 1 + nx]
-    sensors, sensor_slice = batch.bind("sensordata"), first.plant._sensor_slice
+    states = batch.states
+    sensors, sensor_slice = batch.sensordata, first.plant._sensor_slice
     outputs = first.plant.outputs
     wrap = outputs.wrap_rows if first.plant._wrap else np.zeros(0, dtype=int)
-    ctrl, ctrl_index = batch.bind("ctrl"), first.plant.ctrl_index
-    force, clock = batch.bind("qfrc_applied"), batch.bind("time")
+    ctrl, ctrl_index = batch.ctrl, first.plant.ctrl_index
+    force, clock = batch.applied_forces, batch.time
     out_index, ref_index = first.setup.connection.output_index, first.setup.connection.reference_index
     events, half_step = first.loop.events, 0.5 * first.plant.timestep
     shape = (len(slots), first.setup.connection.n_returned)
@@ -451,14 +443,13 @@ def _vectorized(slots: list[_Slot], batch: Any, blocks: dict[str, np.ndarray], c
             ctrl[live] = u[live]
         else:
             ctrl[np.ix_(live, ctrl_index)] = u[live]
-        try:
-            batch.step(ids=live.astype(np.int32), nstep=k, stage=_ACC)
-        except mujoco.batch.SimulationError as exc:
-            for j in exc.ids:
-                try:
-                    slots[int(j)].loop.physics_failed(PlantError(f"MuJoCo raised: {batch.error(int(j))}"), i)
-                except DivergenceError as error:
-                    drop(int(j), error)
+        raised = batch.step(live, k)
+        for member, message in raised.items():
+            try:
+                slots[member].loop.physics_failed(PlantError(f"MuJoCo raised: {message}"), i)
+            except DivergenceError as error:
+                drop(member, error)
+        if raised:
             live = np.flatnonzero(alive)
         for j in live[clock[live] < times[i + 1] - half_step]:
             try:
