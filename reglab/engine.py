@@ -587,8 +587,3 @@ def _run_alone(index: int, member: Member, setup: RunSetup, keep: bool) -> Membe
     except (ControllerError, DivergenceError) as exc:
         return _failed(index, member, exc)
     return _judged(index, member, setup, traj, keep)
-
-
-def results_by_index(results: Sequence[MemberResult]) -> Mapping[int, MemberResult]:
-    """``{index: result}``, for looking members up after a sweep."""
-    return {r.index: r for r in results}

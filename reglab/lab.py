@@ -190,15 +190,45 @@ class Lab(ABC, Generic[P]):
         def refuse(exc: Exception) -> ReglabError:
             return ReglabError(f"the MJCF of lab {self.name} ({path.name}) does not compile: {compiler_message(exc)}")
 
+        from reglab.memo import ReadRecorder, active
+
+        store = active()
+        traces = (type(self), self.mjcf, "parameters edit_model reads")
+        if store is not None:
+            # In a sweep, a model is compiled once per distinct value of the parameters it is made from:
+            # edit_model is a function of the parameters it reads, so equal values of one of its recorded
+            # read sets mean the same path through it, the same reads and the same model.
+            for names in store.get(traces, ()):
+                model = store.get(self._model_key(names))
+                if model is not None:
+                    return model
         try:
             spec = mujoco.MjSpec.from_file(str(path))
         except ValueError as exc:  # MuJoCo's parser message
             raise refuse(exc) from None
-        self.edit_model(spec)
+        if store is None:
+            self.edit_model(spec)
+        else:
+            params, recorder = self.params, ReadRecorder(self.params)
+            self.params = recorder  # type: ignore[assignment]
+            try:
+                self.edit_model(spec)
+            finally:
+                self.params = params
+            declared = tuple(type(params).declaration())
+            names = declared if recorder.everything else tuple(n for n in declared if n in recorder.names)
         try:
-            return spec.compile()
+            model = spec.compile()
         except ValueError as exc:  # MuJoCo's compiler message
             raise refuse(exc) from None
+        if store is not None:
+            if names not in store.setdefault(traces, []):
+                store[traces].append(names)
+            store[self._model_key(names)] = model
+        return model
+
+    def _model_key(self, names: tuple[str, ...]) -> tuple[Any, ...]:
+        return (type(self), self.mjcf, "model", tuple((n, repr(getattr(self.params, n))) for n in names))
 
     def edit_model(self, spec: mujoco.MjSpec) -> None:
         """Write ``self.params`` into the model specification before it is compiled."""

@@ -46,6 +46,29 @@ def design_memo() -> Iterator[dict[Any, Any]]:
         _store.reset(token)
 
 
+def active() -> dict[Any, Any] | None:
+    """The memo's store while a :func:`design_memo` block is open, else None."""
+    return _store.get()
+
+
+class ReadRecorder:
+    """Stands in for a parameters object and notes which of them are read (all of them for ``as_dict``)."""
+
+    def __init__(self, params: Any):
+        object.__setattr__(self, "_params", params)
+        object.__setattr__(self, "names", set())
+        object.__setattr__(self, "everything", False)
+
+    def __getattr__(self, name: str) -> Any:
+        params = object.__getattribute__(self, "_params")
+        if name in ("as_dict", "replace", "__dict__", "__dataclass_fields__"):
+            object.__setattr__(self, "everything", True)
+            return getattr(params, name)
+        if name in type(params).declaration():
+            self.names.add(name)
+        return getattr(params, name)
+
+
 def _key(value: Any) -> Any:
     if value is None or isinstance(value, bool | int | str):
         return value

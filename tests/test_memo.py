@@ -64,3 +64,39 @@ def test_a_gain_sweep_linearizes_once_and_designs_the_kalman_filter_once():
     assert computed.count("linearize") == 1  # one plant, one operating point
     assert computed.count("sampled_kalman") == 1  # one noise model
     assert computed.count("sampled_lq") == 3  # one per weight
+
+
+def model_bytes(model) -> bytes:
+    import mujoco
+
+    buffer = np.empty(mujoco.mj_sizeModel(model), dtype=np.uint8)
+    mujoco.mj_saveModel(model, None, buffer)
+    return buffer.tobytes()
+
+
+def test_a_sweep_compiles_a_model_once_per_value_of_the_parameters_it_is_made_from():
+    from reglab.registry import load_lab
+
+    with design_memo() as store:
+        gains = [load_lab("pendulum", None, {"q_theta": q}) for q in (500.0, 1000.0)]  # not in the model
+        masses = [load_lab("pendulum", None, {"m": m}) for m in (0.9, 1.1)]  # in the model
+        again = load_lab("pendulum", None, {"m": 1.1, "q_theta": 700.0})
+    assert gains[0].model is gains[1].model
+    assert masses[0].model is not masses[1].model and again.model is masses[1].model
+    assert sum(1 for key in store if "model" in key) == 3
+    for lab in (*gains, *masses, again):  # each the model a build outside any memo makes
+        fresh = load_lab("pendulum", None, lab.params.as_dict())
+        assert model_bytes(lab.model) == model_bytes(fresh.model)
+
+
+def test_each_path_through_a_labs_model_edit_is_told_apart():
+    # The Furuta's drive changes which parameters its model is made from (the motor's only with a motor).
+    from reglab.registry import load_lab
+
+    with design_memo():
+        labs = [load_lab("furuta", s, o) for s in ("thesis", "qube-servo-2") for o in ({}, {"motor_resistance": 9.0})]
+    for lab in labs:
+        fresh = load_lab("furuta", lab.parameter_set, lab.params.as_dict())
+        assert model_bytes(lab.model) == model_bytes(fresh.model)
+    assert labs[0].model is labs[1].model  # the thesis's torque drive does not read the motor
+    assert labs[2].model is not labs[3].model

@@ -44,3 +44,22 @@ def test_readme_commands_exist():
     text = README.read_text()
     assert "make demo" in text and "make test" in text
     assert "rerun runs/pendulum.rrd" in text
+
+
+def test_the_readmes_first_sweep_runs_as_written(tmp_path, monkeypatch, capsys):
+    import shlex
+
+    from reglab.cli import main
+
+    block = text_after("## Sweeps")
+    line = next(line for line in block.splitlines() if line.startswith("reglab sweep dc_motor"))
+    monkeypatch.chdir(tmp_path)
+    assert main(shlex.split(line)[1:]) == 0
+    out = capsys.readouterr().out
+    assert "dc_motor / step: 60 members (5 kp x 3 ki; 4 seeds)" in out
+    assert (tmp_path / "dc.parquet").stat().st_size > 0 and (tmp_path / "dc.png").stat().st_size > 0
+
+
+def text_after(heading: str) -> str:
+    text = README.read_text()
+    return text[text.index(heading) :]
