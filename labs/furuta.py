@@ -727,6 +727,52 @@ class FurutaLab(Lab[FurutaParameters]):
         mujoco.mj_fullM(m, d, full)
         return float(full[0, 0])
 
+    def energy_rows(self, X: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
+        """:meth:`energies` of every row ``[x1, x2, x3, x4, ...]`` of ``X``, (rows, 8).
+
+        The same kinematics from MuJoCo and the same formulas, with the arithmetic on Python floats
+        rather than on 3-vectors: a run's derived energies cost a third as much (the sums' order
+        differs from :meth:`energies`' dot products, so the two agree to round-off, not bit for bit).
+        """
+        m = self.mujoco_model()
+        d = mujoco.MjData(m) if data is None else data
+        ids = self._energy_ids
+        rod1, rod2, rod3, g3, b = ids["rod1"], ids["rod2"], ids["rod3"], ids["G3"], ids["B"]
+        body, site = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_SITE
+        I1, I2 = float(m.body_inertia[rod1][2]), float(m.body_inertia[rod2][2])
+        m3, l3 = float(m.body_mass[rod3]), float(m.body_ipos[rod3][2])
+        J3, J3_axial = float(m.body_inertia[rod3][0]), float(m.body_inertia[rod3][2])
+        g, J0, J_B = -float(m.opt.gravity[2]), self._upright_inertia, J3 + m3 * l3**2
+        v1, v2, v3, momentum = np.empty(6), np.empty(6), np.empty(6), np.empty(m.nv)
+        xmat, site_z = d.xmat, d.site_xpos[:, 2]
+        out = np.empty((len(X), 8))
+        for row, x in enumerate(X.tolist()):
+            d.qpos[:2], d.qvel[:2] = x[:2], x[2:4]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_makeM(m, d)
+            mujoco.mj_comVel(m, d)
+            mujoco.mj_objectVelocity(m, d, body, rod1, v1, 0)
+            mujoco.mj_objectVelocity(m, d, body, rod2, v2, 0)
+            mujoco.mj_objectVelocity(m, d, site, g3, v3, 0)
+            mujoco.mj_mulM(m, d, momentum, d.qvel)
+            a1, a2, a3 = v1.tolist(), v2.tolist(), v3.tolist()
+            ax, ay, az = xmat[rod3, 2], xmat[rod3, 5], xmat[rod3, 8]  # the rod's axis: the frame's z column
+            spin = a3[0] * ax + a3[1] * ay + a3[2] * az
+            cx, cy, cz = a3[0] - spin * ax, a3[1] - spin * ay, a3[2] - spin * az
+            T1 = 0.5 * I1 * (a1[0] * a1[0] + a1[1] * a1[1] + a1[2] * a1[2])
+            T2 = 0.5 * I2 * (a2[0] * a2[0] + a2[1] * a2[1] + a2[2] * a2[2])
+            T3 = (
+                0.5 * m3 * (a3[3] * a3[3] + a3[4] * a3[4] + a3[5] * a3[5])
+                + 0.5 * J3 * (cx * cx + cy * cy + cz * cz)
+                + 0.5 * J3_axial * spin**2
+            )
+            V3 = g * m3 * (site_z[g3] - (site_z[b] - l3))
+            E = T1 + T2 + T3 + V3
+            H = float(momentum[0])
+            out[row] = (T1, T2, T3, V3, E, H, E - H * H / (2.0 * J0), 0.5 * J_B * x[3] ** 2 + V3)
+        return out
+
     def derived_computation(self, episode: Episode) -> Callable[[Trajectory, int, int], np.ndarray]:
         data = mujoco.MjData(self.mujoco_model())
 
@@ -734,8 +780,7 @@ class FurutaLab(Lab[FurutaParameters]):
             X = trajectory.values("state")[start:stop]
             out = np.empty((stop - start, 9))
             out[:, 0] = (X[:, 1] + math.pi) % (2 * math.pi) - math.pi
-            for row, x in enumerate(X):
-                out[row, 1:] = self.energies(x[:2], x[2:4], data)
+            out[:, 1:] = self.energy_rows(X, data)
             return out
 
         return compute

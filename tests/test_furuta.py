@@ -605,3 +605,15 @@ def test_linear_vs_nonlinear_about_hanging(params, limit):
     assert result.metrics["amplitude_limit"] == pytest.approx(limit, rel=0.02)
     errors = dict(result.report["error_vs_amplitude"])
     assert errors[0.03] / errors[0.01] == pytest.approx(9.0, rel=0.15)
+
+
+@pytest.mark.parametrize("params", SETS)
+def test_a_runs_energies_by_the_block_are_the_per_state_energies_to_round_off(params):
+    # The derived energies of a run come from energy_rows (float arithmetic); energies() is the per-state
+    # reference checked against MuJoCo's own energy above.  Same kinematics: they differ only in summation order.
+    lab = lab_for(params)
+    X = reglab.run(lab, "swingup", duration=3.0).trajectory.values("state")
+    block = lab.energy_rows(X)
+    each = np.array([lab.energies(x[:2], x[2:4]) for x in X[::7]])
+    scale = np.abs(each).max(axis=0)
+    assert (np.abs(block[::7] - each) <= 1e-14 * scale + 1e-300).all()
