@@ -61,13 +61,13 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
 from reglab.controllers.base import ControllerBase
-from reglab.controllers.pid import PID
+from reglab.controllers.pid import PID, BatchedPID
 
 from reglab.checks import number
 from reglab.errors import ReglabError
@@ -321,6 +321,17 @@ class TaskSpacePID(ControllerBase, ABC):
         """Tip errors (m), det H (m^2), ``s_min / s_max``, damping ``lambda / s_max``, torque scale-down factor."""
         return self._signals
 
+    @classmethod
+    def batched(cls, members: Sequence[TaskSpacePID]) -> BatchedTaskSpacePID | None:
+        """One object stepping all ``members`` (just reset, all of one class) at once; else None."""
+        kind = type(members[0])
+        if any(type(m) is not kind or m.samples for m in members):
+            return None
+        pids = [PID.batched([m.pids[i] for m in members]) for i in range(2)]
+        if pids[0] is None or pids[1] is None:
+            return None
+        return BatchedTaskSpacePID(members, pids[0], pids[1])
+
     @property
     def report(self) -> dict[str, Any]:
         """What the singularity handling and the torque bound did during the run."""
@@ -370,3 +381,84 @@ class JacobianTaskSpacePID(TaskSpacePID):
 
     def task_matrix(self, y: np.ndarray) -> np.ndarray:
         return closed_chain_jacobian(y)
+
+
+class BatchedTaskSpacePID:
+    """B :class:`TaskSpacePID` controllers stepped together: ``step_batch(t, Y, R) -> U``.
+
+    Each member's torques and signals are bit for bit its scalar controller's (tested): the PIDs are
+    :class:`BatchedPID`; the SVDs and matrix products run over the stack of 2x2 matrices, which numpy
+    computes one LAPACK or BLAS call per member, the call :func:`damped_inverse` makes; the rare damped
+    rows take their damping with Python's own arithmetic, as the scalar code does; the rest is the same
+    IEEE operations in the same order.  The thesis's H is built as arrays; other task matrices (the
+    closed-chain Jacobian, with its branch at the singular set) member by member.  The run report's
+    counters (:attr:`TaskSpacePID.report`) are not kept.
+    """
+
+    def __init__(self, members: Sequence[TaskSpacePID], pid_x: BatchedPID, pid_y: BatchedPID):
+        self.members = list(members)
+        self.pid_x, self.pid_y = pid_x, pid_y
+        self.thesis = type(members[0]) is ThesisTaskSpacePID
+        self.low = np.stack([m.torque_low for m in members])
+        self.high = np.stack([m.torque_high for m in members])
+        self.threshold = np.array([m.dls_threshold for m in members])
+        self.damping_ratio = [m.max_damping_ratio for m in members]
+        self._signals = np.zeros((len(members), 6))
+
+    def _matrices(self, Y: np.ndarray) -> np.ndarray:
+        if self.thesis:
+            x1, y1, x2, y2, x3, y3 = (Y[:, k] for k in range(6))
+            return np.stack([np.stack([y2 - y3, y1 - y3], axis=1), np.stack([x3 - x2, x3 - x1], axis=1)], axis=1)
+        return np.stack([m.task_matrix(Y[j]) for j, m in enumerate(self.members)])
+
+    def _damped_inverses(self, M: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:func:`damped_inverse` of every matrix of the stack: ``(inverses, lambdas, s_min, s_max)``."""
+        B = M.shape[0]
+        finite = np.isfinite(M).all(axis=(1, 2))
+        u, s, vt = np.linalg.svd(np.where(finite[:, None, None], M, 0.0))
+        s_max, s_min = s[:, 0].copy(), s[:, 1].copy()
+        usable = finite & (s_max != 0.0)
+        eps = self.threshold * s_max
+        lam2 = np.zeros(B)
+        for j in np.flatnonzero(usable & (s_min < eps)):
+            e = float(eps[j])
+            lam2[j] = (self.damping_ratio[j] * e) ** 2 * (1.0 - (float(s_min[j]) / e) ** 2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gains = s / (s * s + lam2[:, None])
+        inverses = (np.swapaxes(vt, 1, 2) * gains[:, None, :]) @ np.swapaxes(u, 1, 2)
+        inverses[~usable] = 0.0
+        lam = np.sqrt(lam2)
+        lam[~usable] = math.inf
+        s_min[~usable] = 0.0
+        s_max[~finite] = math.inf
+        return inverses, lam, s_min, s_max
+
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Every member's sample: ``Y`` (B, 6) the measured points, ``R`` (B, 2) the tip reference."""
+        x3, y3, xr, yr = Y[:, 4:5], Y[:, 5:6], R[:, 0:1], R[:, 1:2]
+        v = np.concatenate([self.pid_x.step_batch(t, x3, xr), self.pid_y.step_batch(t, y3, yr)], axis=1)
+        inverses, lam, s_min, s_max = self._damped_inverses(self._matrices(Y))
+        torque = np.matmul(inverses, v[:, :, None])[:, :, 0]
+        ratio = np.where(torque > 0, torque / self.high, torque / self.low)
+        over = np.where(ratio[:, 1] > ratio[:, 0], ratio[:, 1], ratio[:, 0])  # max(), first of equals
+        scale = np.where(over > 1.0, over, 1.0)
+        saturated = scale > 1.0
+        if saturated.any():
+            torque[saturated] = torque[saturated] / scale[saturated, None]
+            applied = v[saturated] / scale[saturated, None]
+            for column, pid in enumerate((self.pid_x, self.pid_y)):
+                pid.integral[saturated] += (
+                    pid.h[saturated] * pid.kt[saturated] * (applied[:, column] - v[saturated, column])
+                )
+        proper = (s_max > 0) & (s_max < math.inf)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            damping = np.where(proper, lam / s_max, 1.0)
+            rcond = np.where(proper, s_min / s_max, 0.0)
+        x1, y1, x2, y2 = Y[:, 0], Y[:, 1], Y[:, 2], Y[:, 3]
+        det_h = (Y[:, 4] - x2) * (Y[:, 5] - y1) - (Y[:, 5] - y2) * (Y[:, 4] - x1)
+        self._signals = np.stack([R[:, 0] - Y[:, 4], R[:, 1] - Y[:, 5], det_h, rcond, damping, scale], axis=1)
+        return torque
+
+    def signals_batch(self) -> np.ndarray:
+        """Every member's tip errors, det H, rcond, damping and torque scale-down, (B, 6)."""
+        return self._signals

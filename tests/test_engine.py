@@ -24,7 +24,7 @@ TOLD = {
     "pendulum": ("q_theta", (500.0, 2000.0)),
     "tanks": ("q_level", (500.0, 2000.0)),
     "dc_motor": ("kp", (12.0, 20.0)),
-    "fivebar": ("K2", None),
+    "fivebar": ("K2", (1920.0, 2880.0)),
     "furuta": ("q_pendulum", (80.0, 120.0)),
     "belt_drive": ("torque", (0.08, 0.12)),
     "two_masses": ("force", (8.0, 12.0)),
@@ -54,9 +54,6 @@ def test_random_members_are_their_single_runs_bit_for_bit(lab):
     nominal = load_lab(lab)
     scenario = nominal.default_scenario
     told, values = TOLD[lab]
-    if values is None:
-        default = nominal.params.as_dict()[told]
-        values = (0.8 * default, 1.2 * default)
     variations = draw_variations(nominal, scenario, 3, 11)
     members = [
         Member(overrides={told: values[k % 2]} if k else {}, plant=v.plant, initial=v.initial, seed=v.seed)
@@ -180,7 +177,8 @@ def test_bad_arguments_are_refused_by_name(kwargs, words):
 
 
 @pytest.mark.parametrize(
-    ("lab", "scenario"), [("pendulum", None), ("tanks", None), ("tanks", "integral"), ("dc_motor", None)]
+    ("lab", "scenario"),
+    [("pendulum", None), ("tanks", None), ("tanks", "integral"), ("dc_motor", None), ("fivebar", None)],
 )
 def test_the_labs_own_controllers_step_as_one_batch_and_stay_bit_for_bit(lab, scenario, monkeypatch):
     # The vectorized tick (the controllers' step_batch) runs these members, not a loop over them.
@@ -253,3 +251,30 @@ def test_the_batched_pid_is_its_members_scalar_pids():
     bumpless = PID(1.0, 1.0, sample_time=0.01)
     bumpless.reset(u0=0.5, y0=0.0, r0=0.0)
     assert PID.batched([bumpless, PID(1.0, sample_time=0.01)]) is None
+
+
+@pytest.mark.parametrize("mapping", ["thesis", "jacobian"])
+def test_the_batched_task_space_pid_is_its_members_scalar_controllers(mapping):
+    from reglab.controllers.task_space import TaskSpacePID
+
+    from reglab.runner import prepare
+
+    setups = [prepare("fivebar", overrides={"controller": mapping, "K2": k}) for k in (1920.0, 2400.0, 2880.0)]
+    scalar = [s.controller for s in setups]
+    for c in scalar:
+        c.reset()
+    batched = TaskSpacePID.batched([copy_of(c) for c in scalar])
+    assert batched is not None
+    rng = np.random.default_rng(2)
+    base = np.array([0.0, 0.25, 0.1, 0.25, 0.05, 0.4])  # elbows and tip (m), jittered around a pose
+    for k in range(400):
+        Y = base + rng.normal(0.0, 0.05, size=(3, 6))
+        if k % 50 == 0:
+            Y[0, 4:6] = Y[0, 2:4]  # the tip on an elbow: a singular matrix
+        R = np.tile([0.1, 0.35], (3, 1))
+        U = batched.step_batch(0.01 * k, Y, R)
+        for j, c in enumerate(scalar):
+            np.testing.assert_array_equal(U[j], c.step(0.01 * k, Y[j], R[j]))
+            np.testing.assert_array_equal(batched.signals_batch()[j], np.array(c.signals()))
+    # The damped inverse and the torque bound (with the integrators' back-calculation) were exercised.
+    assert all(c.damped_samples > 0 and c.saturated_samples > 0 for c in scalar)
