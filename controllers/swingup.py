@@ -490,6 +490,20 @@ class SwingUpSupervisor(ControllerBase):
     def signals(self) -> np.ndarray:
         return np.concatenate([[float(self.mode), float(self.u[0])], self.swing_up.signals()])
 
+    @classmethod
+    def batched(cls, members: Sequence[SwingUpSupervisor]) -> BatchedSwingUpSupervisor | None:
+        """One object stepping all ``members`` (just reset; reglab's own swing-up and balance law) at once."""
+        for m in members:
+            if type(m) is not cls or type(m.swing_up) is not EnergySwingUp or m.swing_up.literal:
+                return None
+            if type(m.balance) is not LinearStateFeedback or m.captures or m.falls:
+                return None
+            if m.balance.L.shape != members[0].balance.L.shape or m.hold != members[0].hold:
+                return None
+            if m.angle_index != members[0].angle_index or m.balance.wrap != members[0].balance.wrap:
+                return None
+        return BatchedSwingUpSupervisor(members)
+
     @property
     def design(self) -> dict[str, Any]:
         return {
@@ -499,3 +513,148 @@ class SwingUpSupervisor(ControllerBase):
             "fall_angle": self.fall_angle,
             "capture_input_limit": self.input_limit,
         }
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """:func:`wrap_angle` of every entry (numpy's ``%`` on floats is Python's: the same bits)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class BatchedSwingUpSupervisor:
+    """B :class:`SwingUpSupervisor` controllers stepped together: ``step_batch(t, Y, R) -> U``.
+
+    The modes, the swing-up's levels, guards and reversals, and the balance law's operating points are
+    arrays; each branch of the scalar code is a mask.  Every member's input and signals are bit for bit
+    its scalar supervisor's (tested): the energies' sin and cos are Python's (libm's), one member at a
+    time, since numpy's vectorized sin need not round the same; the rest is the same IEEE operations in
+    the same order, the balance law's ``L @ dx`` one BLAS call per member.  Made by
+    :meth:`SwingUpSupervisor.batched` from members that were just reset.
+    """
+
+    def __init__(self, members: Sequence[SwingUpSupervisor]):
+        def column(values: Sequence[float]) -> np.ndarray:
+            return np.array([float(v) for v in values])
+
+        swing = [m.swing_up for m in members]
+        energy = [s.energy for s in swing]
+        first = members[0]
+        self.angle_index, self.hold, self.wrap = first.angle_index, list(first.hold), list(first.balance.wrap)
+        self.capture = column([m.capture_angle for m in members])
+        self.fall = column([m.fall_angle for m in members])
+        self.limit = column([math.inf if m.input_limit is None else m.input_limit for m in members])
+        self.limited = np.array([m.input_limit is not None for m in members])
+        self.L = np.stack([m.balance.L for m in members])
+        self.u0 = np.stack([m.balance.u0 for m in members])
+        self.x0_start = np.stack([m._x0 for m in members])
+        self.x0 = np.stack([m.balance.x0 for m in members])
+        # The swing-up's settings and state.
+        self.u_max = column([s.u_max for s in swing])
+        self.switchvalue = column([s.switchvalue for s in swing])
+        self.multiplier = column([s.energymultiplier for s in swing])
+        self.upper = column([s.upper_level for s in swing])
+        self.lower = column([s.lower_level for s in swing])
+        self.level = column([s.level for s in swing])
+        self.guard = np.array([s.guard for s in swing])
+        self.reached = np.array([s.reached for s in swing])
+        self.reversals = column([s.reversals for s in swing])
+        self.sign = column([s.sign for s in swing])
+        # The energy model.
+        self.upright = column([e.upright_inertia for e in energy])
+        self.pivot = column([e.pivot_inertia for e in energy])
+        self.axial = column([e.axial_inertia for e in energy])
+        self.coupling = column([e.coupling for e in energy])
+        self.mgl = column([e.mgl for e in energy])
+        self.own_energy = np.array([e.measure == "pendulum" for e in energy])
+        self.mode = np.full(len(members), SWING_UP)
+        self.u = np.zeros((len(members), first.balance.u0.size))
+        self.values = np.zeros((len(members), 5))  # potential, total, momentum, swing-up energy, pumping
+
+    def _command(self, Y: np.ndarray, x0: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """The balance law (:meth:`LinearStateFeedback.command`) of the members ``rows`` (Y and x0 theirs)."""
+        dx = Y[:, : x0.shape[1]] - x0
+        for i in self.wrap:
+            dx[:, i] = _wrap(dx[:, i])
+        return self.u0[rows] - np.matmul(self.L[rows], dx[:, :, None])[:, :, 0]
+
+    def _energies(self, Y: np.ndarray) -> np.ndarray:
+        """:meth:`RotaryPendulumEnergy.evaluate` of every row: (B, 5)."""
+        angle, w1, w2 = Y[:, 1], Y[:, 2], Y[:, 3]
+        s = np.array([math.sin(a) for a in angle.tolist()])
+        c = np.array([math.cos(a) for a in angle.tolist()])
+        across = self.pivot - self.axial
+        m11 = self.upright + across * s * s
+        m12 = self.coupling * c
+        potential = self.mgl * (1.0 + c)
+        total = 0.5 * (m11 * w1 * w1 + self.pivot * w2 * w2) + m12 * w1 * w2 + potential
+        momentum = m11 * w1 + m12 * w2
+        available = total - momentum * momentum / (2.0 * self.upright)
+        pumping = w1 - momentum / self.upright
+        own = 0.5 * self.pivot * w2 * w2 + potential
+        swing = np.where(self.own_energy, own, available)
+        pump = np.where(self.own_energy, -w2 * c, pumping)
+        return np.stack([potential, total, momentum, swing, pump], axis=1)
+
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Every member's sample: ``Y`` (B, outputs), ``R`` unused; the commands (B, inputs), unclamped."""
+        angle = np.abs(_wrap(Y[:, self.angle_index]))
+        fell = (self.mode == BALANCE) & (angle > self.fall)
+        if fell.any():
+            self.mode[fell] = SWING_UP
+            self.level[fell], self.guard[fell], self.reached[fell] = self.switchvalue[fell], False, False
+            self.reversals[fell], self.sign[fell] = 0.0, 1.0
+            self.values[fell] = 0.0
+            self.x0[fell] = self.x0_start[fell]
+        near = (self.mode == SWING_UP) & ~(angle >= self.capture)
+        if near.any():
+            trial = self.x0.copy()
+            for i in self.hold:
+                trial[near, i] = Y[near, i]
+            u = self._command(Y, trial)
+            caught = near & ~(self.limited & (np.abs(u) > self.limit[:, None]).any(axis=1))
+            self.x0[caught] = trial[caught]
+            self.mode[caught] = BALANCE
+        self.values = self._energies(Y)
+        swing_energy, pumping = self.values[:, 3], self.values[:, 4]
+        balance = self.mode == BALANCE
+        out = np.zeros_like(self.u)
+        if balance.any():
+            out[balance] = self._command(Y[balance], self.x0[balance], balance)
+        up = ~balance
+        if up.any():
+            sign = np.where(pumping >= 0.0, 1.0, -1.0)
+            turned = up & (sign != self.sign)
+            self.sign[turned] = sign[turned]
+            self.reversals[turned] += 1
+            grow = turned & self.reached
+            self.level[grow] *= self.multiplier[grow]
+            self.reached[turned] = False
+            self.reached[up] |= swing_energy[up] >= self.level[up]
+            on = up & (swing_energy >= self.upper)
+            self.guard[on] = True
+            self.guard[up & ~on & self.guard & (swing_energy < self.lower)] = False
+            braking = self.guard & ~self.own_energy & (swing_energy > self.upper)
+            push = np.where(
+                self.guard,
+                np.where(braking, -sign * self.u_max, 0.0),
+                np.where(swing_energy >= self.level, 0.0, sign * self.u_max),
+            )
+            out[up, 0] = push[up]
+        self.u = out
+        return out
+
+    def signals_batch(self) -> np.ndarray:
+        """Every member's mode, command and swing-up signals (level, energies, guard, reversals)."""
+        potential, total, _, swing, _ = self.values.T
+        return np.stack(
+            [
+                self.mode.astype(float),
+                self.u[:, 0],
+                self.level,
+                potential,
+                swing,
+                total,
+                self.guard.astype(float),
+                self.reversals,
+            ],
+            axis=1,
+        )

@@ -178,7 +178,15 @@ def test_bad_arguments_are_refused_by_name(kwargs, words):
 
 @pytest.mark.parametrize(
     ("lab", "scenario"),
-    [("pendulum", None), ("tanks", None), ("tanks", "integral"), ("dc_motor", None), ("fivebar", None)],
+    [
+        ("pendulum", None),
+        ("tanks", None),
+        ("tanks", "integral"),
+        ("dc_motor", None),
+        ("fivebar", None),
+        ("furuta", None),
+        ("furuta", "balance"),
+    ],
 )
 def test_the_labs_own_controllers_step_as_one_batch_and_stay_bit_for_bit(lab, scenario, monkeypatch):
     # The vectorized tick (the controllers' step_batch) runs these members, not a loop over them.
@@ -278,3 +286,30 @@ def test_the_batched_task_space_pid_is_its_members_scalar_controllers(mapping):
             np.testing.assert_array_equal(batched.signals_batch()[j], np.array(c.signals()))
     # The damped inverse and the torque bound (with the integrators' back-calculation) were exercised.
     assert all(c.damped_samples > 0 and c.saturated_samples > 0 for c in scalar)
+
+
+@pytest.mark.parametrize("params", ["thesis", "qube-servo-2"])
+def test_the_batched_swing_up_supervisor_is_its_members_scalar_supervisors(params):
+    from reglab.controllers.swingup import SwingUpSupervisor
+
+    from reglab.runner import prepare
+
+    told = ({}, {"q_pendulum": 80.0}, {"controllerswitchvalue": 0.3, "swingup_energy": "available"})
+    scalar = [prepare("furuta", params=params, overrides=o).controller for o in told]
+    for c in scalar:
+        c.reset()
+    batched = SwingUpSupervisor.batched([copy_of(c) for c in scalar])
+    assert batched is not None
+    # The outputs a swing-up meets: each member's own run, jittered; knocked over halfway, to fall and recover.
+    runs = [reglab.run("furuta", params=params, overrides=o or None).trajectory.values("output") for o in told]
+    n = min(len(r) for r in runs)
+    rng = np.random.default_rng(0)
+    for i in range(n):
+        Y = np.stack([r[i] for r in runs]) + rng.normal(0.0, 0.02, size=(3, runs[0].shape[1]))
+        if n // 2 <= i < n // 2 + 40:
+            Y[:, 1] += 1.5  # rad: past the fall angle
+        U = batched.step_batch(0.005 * i, Y, np.zeros((3, 0)))
+        for j, c in enumerate(scalar):
+            np.testing.assert_array_equal(U[j], c.step(0.005 * i, Y[j], np.zeros(0)))
+            np.testing.assert_array_equal(batched.signals_batch()[j], c.signals())
+    assert all(c.falls >= 1 and c.captures >= 2 for c in scalar)  # caught, fell, caught again
