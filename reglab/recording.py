@@ -16,7 +16,7 @@ Layout of a recording (``.rrd``):
 * timelines ``step`` (the sample index) and ``sim_time`` (seconds).
 
 Data are sent with ``send_columns`` in blocks and flushed after each block to a
-file beside the target (``NAME.partial-XXXX.rrd``), which replaces the target
+file beside the target (``NAME.partial-`` and eight random characters ``.rrd``), which replaces the target
 atomically when the run ends; so a run that is killed leaves that partial file,
 readable (``rerun rrd optimize`` repairs its missing footer), beside the old
 recording, which it never touched, and two runs writing one path each leave a

@@ -77,7 +77,10 @@ def test_every_lab_has_an_exercise_in_the_agreed_format():
         positions = [text.find(s) for s in SECTIONS]
         assert -1 not in positions, f"exercises/{name}/README.md lacks {SECTIONS[positions.index(-1)]!r}"
         assert positions == sorted(positions), f"exercises/{name}/README.md: sections out of order"
-        assert "../shared" not in text
+        # A relative path the sheet names is a file of the repository (a clone has nothing beside it).
+        for relative in re.findall(r"(?:\.\./)+[\w.\-/]*", text):
+            target = (EXERCISES / name / relative).resolve()
+            assert target.is_relative_to(ROOT) and target.exists(), f"exercises/{name}: {relative} is outside"
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -39,7 +39,11 @@ def test_every_link_and_image_in_the_docs_exists():
     pages = [*PAGES.glob("*.md"), ROOT / "README.md"]
     for page in pages:
         text = page.read_text(encoding="utf-8")
-        assert "../shared" not in text and "/work/" not in text, f"{page.name} points outside the repository"
+        assert "/work/" not in text, f"{page.name} names a path on the machine it was written on"
+        # A relative path a page names is a file of the repository (a clone has nothing beside it).
+        for relative in re.findall(r"(?:\.\./)+[\w.\-/]*", text):
+            target = (page.parent / relative).resolve()
+            assert target.is_relative_to(ROOT) and target.exists(), f"{page.name} points outside: {relative}"
         for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text):
             if re.match(r"[a-z]+://", target):
                 continue
