@@ -128,16 +128,6 @@ class _MemberPlant(MujocoPlant):
     def read_state(self, out: np.ndarray) -> None:
         out[:] = self.x_view
 
-    def read_outputs(self, out: np.ndarray, noise: np.ndarray, state: np.ndarray) -> None:
-        sensordata = self.sensordata
-        if self._sensor_slice is not None:
-            np.add(sensordata[self._sensor_slice], noise, out=out)
-        else:
-            self.outputs.read(sensordata, state, out)
-            out += noise
-        if self._wrap:
-            self.outputs.wrap(out)
-
     def set_disturbance(self, channel: int, value: float) -> None:
         self.force_row[channel] = value
 
@@ -149,16 +139,10 @@ class _MemberPlant(MujocoPlant):
 
     def stepped(self, t_end: float) -> None:
         """A PlantError when the step just taken went bad (MuJoCo reset the member: its clock went back)."""
-        if self.time_view[self.j] < t_end - 0.5 * self.timestep:
-            counts = self._warning_counts()
-            grown = [w for w, a, b in zip(_BAD_STATE_WARNINGS, self._warnings, counts, strict=True) if b > a]
-            self._warnings = counts
-            if grown:
-                dof = int(self.warning_row[int(grown[0]), 0])
-                raise PlantError(
-                    f"MuJoCo reported a bad {_BAD_STATE_WARNINGS[grown[0]]} (NaN, Inf or huge) in dof {dof}"
-                )
-            raise PlantError("MuJoCo reset the simulation during the step")
+        self.check_clock(float(self.time_view[self.j]), t_end)
+
+    def _warning_info(self, warning: mujoco.mjtWarning) -> int:
+        return int(self.warning_row[int(warning), 0])
 
 
 class _Progress:

@@ -104,6 +104,8 @@ class MujocoPlant:
     ):
         self.model = model
         self.data = mujoco.MjData(model) if data is None else data
+        #: Where the sensors are read (a live view; a member of a batch reads the batch's row).
+        self.sensordata = self.data.sensordata
         self.nq, self.nv, self.na, self.nu = model.nq, model.nv, model.na, model.nu
         self.state_size = self.nq + self.nv + self.na
         self.outputs = outputs
@@ -155,10 +157,11 @@ class MujocoPlant:
         mujoco.mj_getState(self.model, self.data, out, _STATE)
 
     def read_outputs(self, out: np.ndarray, noise: np.ndarray, state: np.ndarray) -> None:
+        sensordata = self.sensordata
         if self._sensor_slice is not None:
-            np.add(self.data.sensordata[self._sensor_slice], noise, out=out)
+            np.add(sensordata[self._sensor_slice], noise, out=out)
         else:
-            self.outputs.read(self.data.sensordata, state, out)
+            self.outputs.read(sensordata, state, out)
             out += noise
         if self._wrap:
             self.outputs.wrap(out)
@@ -175,21 +178,28 @@ class MujocoPlant:
 
     def advance(self, u: np.ndarray, nstep: int, t_end: float) -> None:
         m, d = self.model, self.data
-        if self.ctrl_index is None:
-            d.ctrl[:] = u
-        else:
-            d.ctrl[self.ctrl_index] = u
+        self._write_ctrl(u)
         mujoco.mj_step(m, d, nstep)
-        # MuJoCo resets the data (time back to 0) when a step goes bad; the
-        # clock is the cheap way to notice, the warning counters say why.
-        if d.time < t_end - 0.5 * self.timestep:
+        self.check_clock(float(d.time), t_end)
+        mujoco.mj_forward(m, d)
+
+    def check_clock(self, time: float, t_end: float) -> None:
+        """A PlantError when a step that should have ended at ``t_end`` ended at ``time`` much earlier.
+
+        MuJoCo resets the data (time back to 0) when a step goes bad; the clock is the cheap way
+        to notice, the warning counters say why.
+        """
+        if time < t_end - 0.5 * self.timestep:
             counts = self._warning_counts()
             grown = [w for w, a, b in zip(_BAD_STATE_WARNINGS, self._warnings, counts, strict=True) if b > a]
             self._warnings = counts
             if grown:
-                dof = int(d.warning[grown[0]].lastinfo)
+                dof = self._warning_info(grown[0])
                 raise PlantError(
                     f"MuJoCo reported a bad {_BAD_STATE_WARNINGS[grown[0]]} (NaN, Inf or huge) in dof {dof}"
                 )
             raise PlantError("MuJoCo reset the simulation during the step")
-        mujoco.mj_forward(m, d)
+
+    def _warning_info(self, warning: mujoco.mjtWarning) -> int:
+        """The last warning of this kind's info (for the bad-state warnings: the dof)."""
+        return int(self.data.warning[warning].lastinfo)
