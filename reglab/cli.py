@@ -253,16 +253,11 @@ def _whole(text: str, option: str) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from reglab.plot import check_plot_path
-    from reglab.sweeps import parse_grid, parse_random, sweep
+    from reglab.sweeps import check_results_path, parse_grid, parse_random, sweep
 
     grid = dict(parse_grid(g) for g in args.grid)
     random = dict(parse_random(r) for r in args.random)
-    out = Path(args.out) if args.out else None
-    if out is not None:
-        if out.suffix not in (".parquet", ".csv"):
-            raise ReglabError(f"--out {args.out!r}: use a name ending in .parquet or .csv")
-        if not out.parent.is_dir():
-            raise ReglabError(f"--out {args.out!r}: folder {str(out.parent)!r} does not exist")
+    out = check_results_path(args.out) if args.out else None  # before anything runs
     plot = check_plot_path(args.plot) if args.plot else None
     result = sweep(
         args.lab,

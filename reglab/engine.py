@@ -145,27 +145,30 @@ class _MemberPlant(MujocoPlant):
         return int(self.warning_row[int(warning), 0])
 
 
-class _Progress:
-    """A progress line on stderr, about once a second, for long sweeps (``done / total members``)."""
+class MemberProgress:
+    """Members done so far: a bar on stderr (a terminal), a line every few seconds otherwise."""
 
     def __init__(self, label: str, total: int, enabled: bool):
-        self.label, self.total, self.enabled = label, total, enabled
-        self.done = 0
+        self.label, self.total, self.enabled, self.done = label, total, enabled, 0
         self.start = self.last = _time.perf_counter()
+        self.tty = sys.stderr.isatty()
 
-    def advance(self, count: int, force: bool = False) -> None:
+    def update(self, count: int) -> None:
         self.done += count
         now = _time.perf_counter()
-        if self.enabled and (force or now - self.last >= 1.0):
-            self.last = now
-            rate = self.done / max(now - self.start, 1e-9)
-            left = (self.total - self.done) / rate if rate > 0 else math.inf
-            print(
-                f"reglab: {self.label}: {self.done}/{self.total} members "
-                f"({100 * self.done / self.total:.0f} %, {rate:.1f}/s, about {left:.0f} s left)",
-                file=sys.stderr,
-                flush=True,
-            )
+        if not self.enabled or (now - self.last < (0.2 if self.tty else 5.0) and self.done < self.total):
+            return
+        self.last = now
+        rate = self.done / max(now - self.start, 1e-9)
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        width = 30
+        filled = int(width * self.done / max(self.total, 1))
+        text = (
+            f"reglab: {self.label} [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} members, "
+            f"{rate:.1f}/s, {left:.0f} s left"
+        )
+        end = "\r" if self.tty and self.done < self.total else "\n"
+        print(text, end=end, file=sys.stderr, flush=True)
 
 
 @dataclass
@@ -485,7 +488,7 @@ def run_members(
     keep_trajectories : bool
         Keep each member's trajectory in its result (memory grows with members x samples).
     progress : bool
-        Print progress to stderr about once a second.
+        Show the members done on stderr (:class:`MemberProgress`).
 
     Returns
     -------
@@ -526,7 +529,7 @@ def _run_members(
     progress: bool,
 ) -> list[MemberResult]:
     results: list[MemberResult | None] = [None] * len(members)
-    meter = _Progress(f"{lab} sweep", max(len(members), 1), progress)
+    meter = MemberProgress(f"{lab} members", len(members), progress)
     groups: dict[tuple[Any, ...], list[tuple[int, Member, RunSetup]]] = {}
     cache = SetupCache()
     for index, member in enumerate(members):
@@ -545,18 +548,17 @@ def _run_members(
             )
         except ReglabError as exc:
             results[index] = _failed(index, member, exc)
-            meter.advance(1)
+            meter.update(1)
             continue
         if setup.lab.model is None:
             results[index] = _run_alone(index, member, setup, keep_trajectories)
-            meter.advance(1)
+            meter.update(1)
             continue
         groups.setdefault(_group_key(setup), []).append((index, member, setup))
     for entries in groups.values():
         for start in range(0, len(entries), chunk):
-            for result in _lockstep(entries[start : start + chunk], nthread, keep_trajectories, meter.advance):
+            for result in _lockstep(entries[start : start + chunk], nthread, keep_trajectories, meter.update):
                 results[result.index] = result
-    meter.advance(0, force=len(members) > 0 and _time.perf_counter() - meter.start >= 1.0)
     out = [r for r in results if r is not None]
     if len(out) != len(members):
         raise RuntimeError("run_members: a member has no result")

@@ -10,7 +10,7 @@ Monte Carlo over plant spread).  Every combination runs once per seed.
 
     result = reglab.sweep("tanks", grid={"q_level": (100, 10000, 9)}, seeds=4)
     result.summary()              # pass rate, best members, each spec row's spread
-    result.to_csv("tanks.csv")    # one row per member: axes, seed, verdict, metrics
+    result.write("tanks.csv")     # one row per member: axes, seed, verdict, metrics (or .parquet)
     result.plot("tanks.png")      # a heat map over two axes, a scatter otherwise
 
 Members run on :func:`reglab.engine.run_members` in chunks; ``workers``
@@ -26,7 +26,6 @@ import csv
 import itertools
 import math
 import os
-import sys
 import time as _time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -37,11 +36,11 @@ from typing import Any
 import numpy as np
 
 from reglab.checks import seed as check_seed
-from reglab.engine import Member, MemberResult, run_members
+from reglab.engine import Member, MemberProgress, MemberResult, run_members
 from reglab.errors import ReglabError
 from reglab.threads import with_one_blas_thread
 
-__all__ = ["Axis", "SweepResult", "parse_grid", "parse_random", "sweep"]
+__all__ = ["Axis", "SweepResult", "check_results_path", "parse_grid", "parse_random", "sweep"]
 
 #: A sweep with more members than this needs ``confirm=True`` (``--yes``): a typo in N should not start
 #: a day of computing.
@@ -69,6 +68,16 @@ class Axis:
     @property
     def plant_only(self) -> bool:
         return self.name.startswith(PLANT_PREFIX)
+
+
+def check_results_path(path: str | Path) -> Path:
+    """``path`` as a Path if a results table can be written there (``.parquet`` or ``.csv``, an existing folder)."""
+    path = Path(path)
+    if path.suffix not in (".parquet", ".csv"):
+        raise ReglabError(f"results file {str(path)!r}: use a name ending in .parquet or .csv")
+    if not path.parent.is_dir():
+        raise ReglabError(f"results file {str(path)!r}: folder {str(path.parent)!r} does not exist")
+    return path
 
 
 def parse_grid(text: str) -> tuple[str, tuple[float, float, int]]:
@@ -236,11 +245,7 @@ class SweepResult:
 
     def write(self, path: str | Path) -> Path:
         """Write the table: ``.parquet`` (pyarrow) or ``.csv``; written beside and moved into place."""
-        path = Path(path)
-        if path.suffix not in (".parquet", ".csv"):
-            raise ReglabError(f"results file {str(path)!r}: use a name ending in .parquet or .csv")
-        if not path.parent.is_dir():
-            raise ReglabError(f"results file {str(path)!r}: folder {str(path.parent)!r} does not exist")
+        path = check_results_path(path)
         partial = path.with_name(f"{path.name}.partial-{os.getpid()}")
         try:
             if path.suffix == ".parquet":
@@ -258,9 +263,6 @@ class SweepResult:
             if partial.exists():
                 partial.unlink()
         return path
-
-    def to_csv(self, path: str | Path) -> Path:
-        return self.write(path)
 
     def best(self, n: int = 5) -> list[dict[str, Any]]:
         """The ``n`` members with the largest margin (the worst spec row's, relative to its bound)."""
@@ -400,32 +402,6 @@ def run_chunk(job: Mapping[str, Any]) -> list[dict[str, Any]]:
     return [_row(r, _member_axes(r.member, job["axes"]), job["offset"]) for r in results]
 
 
-class _Bar:
-    """A progress bar on stderr (a terminal), a line every few seconds otherwise."""
-
-    def __init__(self, total: int, enabled: bool):
-        self.total, self.enabled, self.done = total, enabled, 0
-        self.start = self.last = _time.perf_counter()
-        self.tty = sys.stderr.isatty()
-
-    def update(self, count: int) -> None:
-        self.done += count
-        now = _time.perf_counter()
-        if not self.enabled or (now - self.last < (0.2 if self.tty else 5.0) and self.done < self.total):
-            return
-        self.last = now
-        rate = self.done / max(now - self.start, 1e-9)
-        left = (self.total - self.done) / rate if rate > 0 else math.inf
-        width = 30
-        filled = int(width * self.done / max(self.total, 1))
-        text = (
-            f"reglab: sweep [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} members, "
-            f"{rate:.1f}/s, {left:.0f} s left"
-        )
-        end = "\r" if self.tty and self.done < self.total else "\n"
-        print(text, end=end, file=sys.stderr, flush=True)
-
-
 @with_one_blas_thread
 def sweep(
     lab: str,
@@ -535,7 +511,7 @@ def sweep(
             }
         )
         offset += len(part)
-    bar = _Bar(len(members), progress)
+    bar = MemberProgress("sweep", len(members), progress)
     start = _time.perf_counter()
     rows: list[dict[str, Any]] = []
     if executor == "ray":
