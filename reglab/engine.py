@@ -187,10 +187,6 @@ def _failed(index: int, member: Member, exc: BaseException) -> MemberResult:
     return MemberResult(index, member, {}, [], False, str(exc), type(exc).__name__)
 
 
-def _finish(slot: _Slot, traj: Trajectory, keep: bool) -> MemberResult:
-    return _judged(slot.index, slot.member, slot.setup, traj, keep)
-
-
 def _judged(index: int, member: Member, setup: RunSetup, traj: Trajectory, keep: bool) -> MemberResult:
     metrics, rows = setup.judge(traj)
     passed = all(r.passed for r in rows)
@@ -264,7 +260,7 @@ def _lockstep(
                 n = s.setup.episode.n_samples
                 s.loop.check_states(n)
                 s.loop.finish_rows(s.loop.flushed, n)
-                s.result = _finish(s, s.loop.traj, keep)
+                s.result = _judged(s.index, s.member, s.setup, s.loop.traj, keep)
             except (ControllerError, DivergenceError) as exc:
                 s.result = _failed(s.index, s.member, exc)
     on_done(len(slots))

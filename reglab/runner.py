@@ -419,10 +419,7 @@ def simulate(
     DivergenceError or ControllerError with the rows recorded so far.  :func:`run` does this and
     evaluates the spec.
     """
-    connection = connect(lab, controller, scenario)
-    dur = check_duration(lab, scenario.duration if duration is None else duration, connection.sample_time)
-    check_memory(lab, connection, dur)
-    episode = Episode(lab, scenario, seed=check_seed(seed), sample_time=connection.sample_time, duration=dur)
+    connection, episode = _connected(lab, controller, scenario, check_seed(seed), duration, own=False)
     return _ClosedLoop(lab, connection, episode, recorder, progress, flush_every).run()
 
 
@@ -594,12 +591,13 @@ def prepare(
     """
     from reglab.registry import as_lab
 
-    cached = cache is not None and isinstance(lab, str)
-    key = (lab, params, _frozen(overrides)) if cached else None
-    if cache is not None and key is not None:
-        nominal = cache.get(("lab", *key), lambda: as_lab(lab, params, overrides))
-    else:
-        nominal = as_lab(lab, params, overrides)
+    key = (lab, params, _frozen(overrides)) if cache is not None and isinstance(lab, str) else None
+
+    def kept(what: tuple[Any, ...], make: Callable[[], Any]) -> Any:
+        """``make()``, or with a cache its result for ``what`` of this lab and these parameters."""
+        return make() if cache is None or key is None else cache.get((*what, key), make)
+
+    nominal = kept(("lab",), lambda: as_lab(lab, params, overrides))
     seed = check_seed(seed)
     scen = nominal.scenario(scenario)
     for what, given in (("plant", plant), ("initial", initial)):
@@ -612,23 +610,25 @@ def prepare(
                 raise ReglabError(f"unknown state {name!r} for an initial value; the states are {states}")
         initial = {name: number(value, f"initial {name}") for name, value in initial.items()}
         scen = dataclasses.replace(scen, initial_state={**scen.initial_state, **initial})
-    if plant and cache is not None and key is not None:
-        lab_obj = cache.get(("plant", key, _frozen(plant)), lambda: true_plant(nominal, plant))
-    else:
-        lab_obj = true_plant(nominal, plant) if plant else nominal
-    if controller is None and cache is not None and key is not None:
-        prototype = cache.get(
-            ("controller", key, scenario, _frozen(initial)), lambda: make_controller(nominal, None, scen)
-        )
+    lab_obj = kept(("plant", _frozen(plant)), lambda: true_plant(nominal, plant)) if plant else nominal
+    if controller is None and key is not None:
+        prototype = kept(("controller", scenario, _frozen(initial)), lambda: make_controller(nominal, None, scen))
         # The labs are shared, not copied: a controller made from one may keep a reference to it.
         ctrl = copy.deepcopy(prototype, {id(nominal): nominal, id(lab_obj): lab_obj})
     else:
         ctrl = make_controller(nominal, controller, scen)
-    connection = connect(lab_obj, ctrl, scen, own=controller is None)
-    dur = check_duration(lab_obj, scen.duration if duration is None else duration, connection.sample_time)
-    check_memory(lab_obj, connection, dur)
-    episode = Episode(lab_obj, scen, seed=seed, sample_time=connection.sample_time, duration=dur)
+    connection, episode = _connected(lab_obj, ctrl, scen, seed, duration, own=controller is None)
     return RunSetup(nominal, lab_obj, scen, ctrl, connection, episode, dict(initial or {}))
+
+
+def _connected(
+    lab: Lab, controller: Any, scenario: Scenario, seed: int, duration: float | None, *, own: bool
+) -> tuple[Connection, Episode]:
+    """The controller connected to the lab, and the episode: its duration and memory checked."""
+    connection = connect(lab, controller, scenario, own=own)
+    dur = check_duration(lab, scenario.duration if duration is None else duration, connection.sample_time)
+    check_memory(lab, connection, dur)
+    return connection, Episode(lab, scenario, seed=seed, sample_time=connection.sample_time, duration=dur)
 
 
 @with_one_blas_thread
@@ -688,15 +688,14 @@ def run(
     if out is not None and not isinstance(out, str | os.PathLike):
         raise ReglabError(f"out must be a path (str or pathlib.Path) ending in .rrd; got {type(out).__name__}")
     setup = prepare(lab, scenario, params, overrides, seed, duration, controller, plant, initial)
-    nominal, lab_obj, scen, ctrl, connection, episode = (
+    nominal, lab_obj, scen, connection, episode = (
         setup.nominal,
         setup.lab,
         setup.scenario,
-        setup.controller,
         setup.connection,
         setup.episode,
     )
-    seed, dur, initial = check_seed(seed), episode.duration, setup.initial
+    seed = check_seed(seed)
     recorder = None
     if out is not None or viewer is not None:
         from reglab.recording import Recorder
@@ -717,15 +716,15 @@ def run(
         parameter_set=nominal.parameter_set,
         params=nominal.params.as_dict(),
         plant={k: getattr(lab_obj.params, k) for k in plant or {}},
-        initial=dict(initial or {}),
+        initial=setup.initial,
         seed=seed,
-        duration=dur,
+        duration=episode.duration,
         sample_time=connection.sample_time,
         controller=connection.name,
         trajectory=traj,
         metrics=metrics,
         spec=rows,
-        design=design_report(ctrl),
+        design=design_report(setup.controller),
         report=dict(episode.report),
         recording=str(out) if out is not None else None,
     )
