@@ -7,6 +7,7 @@ import functools
 import pytest
 
 import reglab
+from reglab.cli import main
 
 
 @functools.cache
@@ -18,3 +19,13 @@ def cached_run(lab: str, params: str | None = None, seed: int = 0, **overrides):
 @pytest.fixture(scope="session")
 def run_lab():
     return cached_run
+
+
+def cli(capsys, *argv):
+    """``reglab ARGV...`` in this process: ``(exit status, stdout, stderr)`` (argparse's own exits included)."""
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err

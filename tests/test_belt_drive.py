@@ -7,12 +7,12 @@ import json
 import control
 import numpy as np
 import pytest
+from conftest import cli
 from reglab.analysis import ReglabError
 from reglab.labs.belt_drive import BeltDriveLab
 from rerun.chunk import RrdReader
 
 import reglab
-from reglab.cli import main
 
 # The default parameters, typed in (not read from the lab): r1/r2 = 1/3, J1 = 1e-3, J2 = 5e-2, M = 0.1.
 RATIO, J1, J2, M = 1 / 3, 1e-3, 5e-2, 0.1
@@ -23,12 +23,6 @@ JEFF = J1 + J2 * RATIO**2
 def run():
     lab = BeltDriveLab()
     return lab, reglab.run(lab)
-
-
-def cli(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_mujoco_follows_the_reduced_ode(run):

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import cli
 
 import reglab
 from reglab import Lab, Reference, Requirement, Scenario, Spec
@@ -42,15 +43,6 @@ def broken_lab(monkeypatch, tmp_path):
     path.write_text(BROKEN_XML)
     monkeypatch.setattr(BrokenLab, "mjcf", str(path))
     monkeypatch.setitem(reglab.registry.LABS, "broken", "test_cli:BrokenLab")
-
-
-def cli(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:  # argparse's own errors
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_list(capsys):

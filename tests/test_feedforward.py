@@ -14,12 +14,12 @@ import math
 import control
 import numpy as np
 import pytest
+from conftest import cli
 from reglab.analysis import ReglabError, lti_step_info, observable_canonical_form
 from reglab.labs.feedforward import STEP_TIME, FeedforwardLab, naive_feedforward
 from rerun.chunk import RrdReader
 
 import reglab
-from reglab.cli import main
 from reglab.env import make_environment
 from reglab.lti import LtiPlant
 
@@ -33,15 +33,6 @@ GM = 100 / (s**2 + 20 * s + 100)
 def runs():
     lab = FeedforwardLab()
     return {name: reglab.run(lab, name) for name in ("pid", "feedforward")}
-
-
-def cli(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 # ------------------------------------------------------------------ realizations

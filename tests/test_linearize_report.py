@@ -13,21 +13,12 @@ import math
 import control
 import numpy as np
 import pytest
+from conftest import cli
 from reglab.analysis.report import bode_figure, invariant_zeros, linear_report, minimal_realization
 
-from reglab.cli import main
 from reglab.errors import ReglabError
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
-
-def cli(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:  # argparse's own errors
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def values(items):

@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import cli
 from matplotlib.image import imread
 
 import reglab
 from reglab import ReglabError
-from reglab.cli import main
 from reglab.plot import DPI, WIDTH, check_plot_path, plot_guides, plot_panels, plot_run, run_figure
 from reglab.registry import lab_names, load_lab
 from reglab.runner import RunResult
@@ -27,15 +27,6 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def balance() -> RunResult:
     return reglab.run("pendulum", "balance")
-
-
-def cli(capsys, *argv):
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:  # argparse's own errors
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def legend_texts(ax) -> list[str]:
