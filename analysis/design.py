@@ -224,11 +224,13 @@ def _fmt_modes(values: list[complex]) -> str:
     return ", ".join(f"{v.real:.6g}" if abs(v.imag) < 1e-12 else f"{v:.6g}" for v in values)
 
 
+@memoized
 def _unreachable_unstable(A: np.ndarray, B: np.ndarray) -> list[complex]:
     """Eigenvalues of A on or outside the unit circle that B cannot reach (discrete PBH rank test).
 
     The discrete counterpart of riccati.py's test: SciPy's DARE solver only says "Failed to find a
-    finite solution" for an unstabilizable pair.
+    finite solution" for an unstabilizable pair.  Remembered in a sweep: a gain sweep's members
+    share (Ad, Bd), and the test's SVDs cost more than the Riccati equation.
     """
     n = A.shape[0]
     scale = max(1.0, float(np.linalg.norm(A, 2)), float(np.linalg.norm(B, 2)) if B.size else 0.0)
@@ -572,8 +574,8 @@ def zoh(plant: control.StateSpace, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return Ad, Bd
 
 
-def _van_loan_cost(A: np.ndarray, B: np.ndarray, W: np.ndarray, dt: float) -> np.ndarray:
-    """The weight on ``[x; u]`` of one ZOH sample of the continuous cost ``integral [x; u]^T W [x; u]``.
+def _van_loan_cost(A: np.ndarray, B: np.ndarray, Wx: np.ndarray, Wu: np.ndarray, dt: float) -> np.ndarray:
+    """The weight on ``[x; u]`` of one ZOH sample of the continuous cost ``integral x^T Wx x + u^T Wu u``.
 
     Van Loan, "Computing integrals involving the matrix exponential" (IEEE TAC 1978): python-control
     has no equivalent.
@@ -583,7 +585,9 @@ def _van_loan_cost(A: np.ndarray, B: np.ndarray, W: np.ndarray, dt: float) -> np
     F[:n, :n], F[:n, n:] = A, B
     big = np.zeros((2 * (n + nu),) * 2)
     big[: n + nu, : n + nu] = -F.T
-    big[: n + nu, n + nu :] = W
+    # The block-diagonal weight diag(Wx, Wu), written in place (scipy's block_diag costs more here).
+    big[:n, n + nu : 2 * n + nu] = Wx
+    big[n : n + nu, 2 * n + nu :] = Wu
     big[n + nu :, n + nu :] = F
     E = _expm(big, dt)
     Wd = E[n + nu :, n + nu :].T @ E[: n + nu, n + nu :]
@@ -613,7 +617,7 @@ def sampled_cost(
     dt = sample_time(dt)
     M, Q1, Q2 = _weights(plant, Q1, Q2, M)
     n = plant.nstates
-    Wd = _van_loan_cost(plant.A, plant.B, scipy.linalg.block_diag(M.T @ Q1 @ M, Q2), dt)
+    Wd = _van_loan_cost(plant.A, plant.B, M.T @ Q1 @ M, Q2, dt)
     return Wd[:n, :n], Wd[n:, n:], Wd[:n, n:]
 
 
@@ -649,7 +653,7 @@ def sampled_lq(
     dt = sample_time(dt)
     M, Q1, Q2 = _weights(plant, Q1, Q2, M)
     n = plant.nstates
-    Wd = _van_loan_cost(plant.A, plant.B, scipy.linalg.block_diag(M.T @ Q1 @ M, Q2), dt)
+    Wd = _van_loan_cost(plant.A, plant.B, M.T @ Q1 @ M, Q2, dt)
     Ad, Bd = zoh(plant, dt)
     return discrete_lq(Ad, Bd, Wd[:n, :n], Wd[n:, n:], N=Wd[:n, n:], dt=dt, Q1=Q1, Q2_reported=Q2)
 

@@ -1,8 +1,8 @@
 """A sweep member's set-up: making its lab, its controller's design, its episode (reglab.runner.prepare).
 
-Per lab, 20 members that differ only in one gain (a gain sweep: every member's design is its own), with
+Per lab, 100 members that differ only in one gain (a gain sweep: every member's design is its own), with
 BLAS on one thread as reglab runs, with and without the sweep's memo of linearizations and designs
-(:mod:`reglab.memo`); and 20 members that differ only in their seed (the lab and its design shared).
+(:mod:`reglab.memo`); and 100 members that differ only in their seed (the lab and its design shared).
 Interleaved twice, best of the two; milliseconds per member.
 
     python bench/bench_setup.py
@@ -18,7 +18,7 @@ from reglab.runner import SetupCache, prepare
 from reglab.threads import one_blas_thread
 
 GAINS = {"dc_motor": "kp", "fivebar": "K2", "pendulum": "q_theta", "tanks": "q_level", "furuta": "q_pendulum"}
-MEMBERS = 20
+MEMBERS = 100
 
 
 def per_member(lab: str, name: str, default: float, memo: bool, vary: str) -> float:

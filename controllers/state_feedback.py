@@ -30,6 +30,7 @@ coordinates around the operating point ``(x0, u0, y0, r0)``.
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Sequence
 from typing import Any
@@ -37,7 +38,7 @@ from typing import Any
 import control
 import numpy as np
 import scipy.linalg
-from reglab.analysis import discrete_lq, lq, sampled_cost, sampled_kalman, sampled_lq, static_prefilter, zoh
+from reglab.analysis import LQDesign, discrete_lq, lq, sampled_cost, sampled_kalman, sampled_lq, static_prefilter, zoh
 from reglab.controllers.base import ControllerBase
 
 from reglab.checks import as_matrix
@@ -114,7 +115,7 @@ class ObserverStateFeedback(ControllerBase):
         self.plant = plant
         self.lq_design = sampled_lq(plant, Q1, Q2, self.sample_time, M=M)
         self.kalman_design = sampled_kalman(plant, R1, R2, self.sample_time, N=N)
-        self.continuous_lq = lq(plant, Q1, Q2, M=M)
+        self._lq_weights = (Q1, Q2, M)
         self.Ad, self.Bd = zoh(plant, self.sample_time)
         self.C = np.asarray(plant.C)
         self.L = self.lq_design.gain
@@ -261,6 +262,22 @@ class ObserverStateFeedback(ControllerBase):
         )
         return BatchedObserverStateFeedback(members) if same else None
 
+    @functools.cached_property
+    def continuous_lq(self) -> LQDesign:
+        """The continuous-time LQ design for the same weights, for comparison (made when first asked for:
+        a sweep's members never report their design)."""
+        Q1, Q2, M = self._lq_weights
+        return lq(self.plant, Q1, Q2, M=M)
+
+    def _continuous_report(self) -> dict[str, Any]:
+        # Asked for after a run: a failure here must not lose the run (it cannot fail where the sampled
+        # design did not: an unreachable or unweighed continuous mode stays so when sampled).
+        try:
+            design = self.continuous_lq
+        except ReglabError as exc:
+            return {"L_continuous": f"none: {exc}"}
+        return {"L_continuous": design.gain, "closed_loop_poles_continuous": design.poles}
+
     @property
     def design(self) -> dict[str, Any]:
         k = self.kalman_design
@@ -276,8 +293,7 @@ class ObserverStateFeedback(ControllerBase):
             "Mr": self.Mr,
             "closed_loop_poles_z": self.lq_design.poles,
             "closed_loop_poles_s": np.log(self.lq_design.poles.astype(complex)) / self.sample_time,
-            "L_continuous": self.continuous_lq.gain,
-            "closed_loop_poles_continuous": self.continuous_lq.poles,
+            **self._continuous_report(),
             "K_predictor": k.gain,
             "K_filter": k.filter_gain,
             "R1": k.R1,

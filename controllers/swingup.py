@@ -332,7 +332,9 @@ class LinearStateFeedback(ControllerBase):
     sample_time : float, optional
         s; the lab's control period when omitted.
     info : mapping, optional
-        How the gain was designed (weights, poles), reported in ``design``.
+        How the gain was designed (weights, poles), reported in ``design``.  A value that is a
+        function of no arguments is called when ``design`` is asked for (a comparison that costs
+        more than the design itself, which a sweep's members never report).
     """
 
     def __init__(
@@ -376,7 +378,13 @@ class LinearStateFeedback(ControllerBase):
 
     @property
     def design(self) -> dict[str, Any]:
-        return {"L": self.L, "x0": self.x0, "u0": self.u0, **self.info}
+        info = {}
+        for key, value in self.info.items():
+            try:
+                info[key] = value() if callable(value) else value
+            except ReglabError as exc:  # asked for after a run, which must not be lost for it
+                info[key] = f"none: {exc}"
+        return {"L": self.L, "x0": self.x0, "u0": self.u0, **info}
 
 
 class SwingUpSupervisor(ControllerBase):

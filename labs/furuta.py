@@ -856,7 +856,7 @@ class FurutaLab(Lab[FurutaParameters]):
             "Q1": design.Q1,
             "Q2": design.Q2,
             "closed_loop_poles_s": np.log(design.poles.astype(complex)) / Ts,
-            "L_continuous": lq(plant, Q1, [[p.q_input]]).gain,
+            "L_continuous": lambda: lq(plant, Q1, [[p.q_input]]).gain,
         }
         balance = LinearStateFeedback(design.gain, wrap=(0, 1), sample_time=Ts, info=info)
         swing_up = EnergySwingUp(

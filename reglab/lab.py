@@ -19,6 +19,7 @@ stepping loop lives in :mod:`reglab.runner`, once, for every lab.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -159,6 +160,37 @@ class Lab(ABC, Generic[P]):
             P,
             self.parameter_type.resolve(self.parameter_sets[self.parameter_set], overrides or {}, owner=self.name),
         )
+        from reglab.memo import ReadRecorder, active
+
+        store = active()
+        if store is None:
+            self._define()
+            return
+        # In a sweep, members that differ only in parameters the definition does not read (a gain the
+        # controller's design reads later) share one definition: it is a function of the parameters it
+        # reads, as the compiled model is (see build_model), and it was checked when it was made.
+        traces = (type(self), "parameters the definition reads")
+        for names in store.get(traces, ()):
+            shared = store.get(self._definition_key(names))
+            if shared is not None:
+                self.__dict__.update(shared)
+                return
+        params, recorder = self.params, ReadRecorder(self.params)
+        self.params = recorder  # type: ignore[assignment]
+        try:
+            self._define()
+        finally:
+            self.params = params
+        declared = tuple(self.parameter_type.declaration())
+        names = declared if recorder.everything else tuple(n for n in declared if n in recorder.names)
+        if names not in store.setdefault(traces, []):
+            store[traces].append(names)
+        store[self._definition_key(names)] = {name: self.__dict__[name] for name in self._DEFINITION}
+
+    #: What :meth:`_define` makes: members of a sweep with equal definitions share these.
+    _DEFINITION = ("model", "states", "inputs", "outputs", "references", "derived", "operating_points", "scenarios")
+
+    def _define(self) -> None:
         self.model = self.build_model()
         self.states: Ports[StatePort] = Ports("state", self.make_states())
         self.inputs: Ports[InputPort] = Ports("input", self._complete_inputs(self.make_inputs()))
@@ -168,6 +200,10 @@ class Lab(ABC, Generic[P]):
         self.operating_points: dict[str, OperatingPoint] = dict(self.make_operating_points())
         self.scenarios: dict[str, Scenario] = dict(self.make_scenarios())
         self._check_definition()
+
+    def _definition_key(self, names: tuple[str, ...]) -> tuple[Any, ...]:
+        values = tuple((n, repr(getattr(self.params, n))) for n in names)
+        return (type(self), "definition", self.parameter_set, values)
 
     # --------------------------------------------------------------- the model
     @property
@@ -181,15 +217,10 @@ class Lab(ABC, Generic[P]):
 
         if self.mjcf is None:
             raise RuntimeError(f"lab {self.name} names no MJCF file")
-        path = mjcf_path(self.mjcf)
         if self.plugins:
             from reglab.plugins import load_plugins
 
             load_plugins()
-
-        def refuse(exc: Exception) -> ReglabError:
-            return ReglabError(f"the MJCF of lab {self.name} ({path.name}) does not compile: {compiler_message(exc)}")
-
         from reglab.memo import ReadRecorder, active
 
         store = active()
@@ -202,6 +233,11 @@ class Lab(ABC, Generic[P]):
                 model = store.get(self._model_key(names))
                 if model is not None:
                     return model
+        path = mjcf_path(self.mjcf)
+
+        def refuse(exc: Exception) -> ReglabError:
+            return ReglabError(f"the MJCF of lab {self.name} ({path.name}) does not compile: {compiler_message(exc)}")
+
         try:
             spec = mujoco.MjSpec.from_file(str(path))
         except ValueError as exc:  # MuJoCo's parser message
@@ -215,7 +251,7 @@ class Lab(ABC, Generic[P]):
                 self.edit_model(spec)
             finally:
                 self.params = params
-            declared = tuple(type(params).declaration())
+            declared = tuple(self.parameter_type.declaration())
             names = declared if recorder.everything else tuple(n for n in declared if n in recorder.names)
         try:
             model = spec.compile()
@@ -418,11 +454,28 @@ class Lab(ABC, Generic[P]):
         found = cache.get(id(point))
         if found is None or found[0] is not point:
             m = self.mujoco_model()
+            index = self.input_order()
+            # In a sweep, members with other gains have labs of their own but one compiled model (see
+            # build_model): the point is then worked out once per model.  The entry holds the model, so
+            # its id is not reused while the entry lives.
+            from reglab.memo import active, value_key
+
+            store = active()
+            shared = None
+            if store is not None:
+                fields = (point.qpos, point.qvel, point.act, point.ctrl)
+                order = None if index is None else tuple(int(i) for i in index)
+                shared = ("operating point", id(m), value_key(fields), order)
+                kept = store.get(shared)
+                if kept is not None and kept[0] is m:
+                    found = cache[id(point)] = (point, kept[1], kept[2])
+                    return found[1], found[2]
             data = mujoco.MjData(m)
             point.apply(m, data)
-            index = self.input_order()
             ctrl = data.ctrl.copy() if index is None else data.ctrl[index].copy()
             found = cache[id(point)] = (point, np.concatenate([data.qpos, data.qvel, data.act]), ctrl)
+            if store is not None and shared is not None:
+                store[shared] = (m, found[1], found[2])
         return found[1], found[2]
 
     # -------------------------------------------------------------- scenarios
@@ -466,6 +519,21 @@ class Lab(ABC, Generic[P]):
         States are the lab's states (MuJoCo's tangent coordinates when the model has quaternions),
         inputs its inputs, outputs its measured outputs (noise-free, and unwrapped).
         """
+        from reglab.memo import active
+
+        store = active()
+        if store is None:
+            return self._linearize(at, dt)
+        # In a sweep, members sharing a definition (see __init__) share its linearizations; the entry
+        # holds what the linearization is made from, so their ids are not reused while it lives.
+        made_from = (self.model, self.states, self.inputs, self.outputs, self.operating_points)
+        key = ("lab linearization", type(self), tuple(map(id, made_from)), repr(at), repr(dt))
+        kept = store.get(key)
+        if kept is None or any(a is not b for a, b in zip(kept[0], made_from, strict=True)):
+            kept = store[key] = (made_from, self._linearize(at, dt))
+        return copy.deepcopy(kept[1])
+
+    def _linearize(self, at: str | None, dt: float | None) -> control.StateSpace:
         m = self.mujoco_model()
         point = self.operating_point(at)
         sensor_outputs = [o for o in self.outputs if o.sensor]

@@ -28,7 +28,7 @@ R = TypeVar("R")
 _store: ContextVar[dict[Any, Any] | None] = ContextVar("reglab_design_memo", default=None)
 
 
-class _UnkeyableError(Exception):
+class _UnkeyableError(TypeError):
     """An argument whose value cannot be a key: the call is computed, not remembered."""
 
 
@@ -52,24 +52,30 @@ def active() -> dict[Any, Any] | None:
 
 
 class ReadRecorder:
-    """Stands in for a parameters object and notes which of them are read (all of them for ``as_dict``)."""
+    """Stands in for a parameters object and notes which of them are read.
+
+    Anything but a parameter (``as_dict``, ``replace``, a method of the parameters' class) could read
+    any of them, so it counts as reading all of them (``everything``).  A recorder may stand in for
+    another: both note the read.
+    """
 
     def __init__(self, params: Any):
+        fields = params._fields if isinstance(params, ReadRecorder) else type(params).declaration()
         object.__setattr__(self, "_params", params)
+        object.__setattr__(self, "_fields", fields)
         object.__setattr__(self, "names", set())
         object.__setattr__(self, "everything", False)
 
     def __getattr__(self, name: str) -> Any:
-        params = object.__getattribute__(self, "_params")
-        if name in ("as_dict", "replace", "__dict__", "__dataclass_fields__"):
-            object.__setattr__(self, "everything", True)
-            return getattr(params, name)
-        if name in type(params).declaration():
+        if name in object.__getattribute__(self, "_fields"):
             self.names.add(name)
-        return getattr(params, name)
+        else:
+            object.__setattr__(self, "everything", True)
+        return getattr(object.__getattribute__(self, "_params"), name)
 
 
-def _key(value: Any) -> Any:
+def value_key(value: Any) -> Any:
+    """A hashable key equal for equal values (arrays and models by their bytes); a TypeError when there is none."""
     if value is None or isinstance(value, bool | int | str):
         return value
     if isinstance(value, float):
@@ -79,25 +85,42 @@ def _key(value: Any) -> Any:
             raise _UnkeyableError
         return ("a", value.dtype.str, value.shape, hashlib.blake2b(np.ascontiguousarray(value).tobytes()).digest())
     if isinstance(value, np.generic):
-        return _key(value.item())
+        return value_key(value.item())
     if isinstance(value, tuple | list):
-        return (type(value).__name__, tuple(_key(v) for v in value))
+        return (type(value).__name__, tuple(value_key(v) for v in value))
     if isinstance(value, dict):
-        return ("d", tuple(sorted((str(k), _key(v)) for k, v in value.items())))
+        return ("d", tuple(sorted((str(k), value_key(v)) for k, v in value.items())))
     import control
     import mujoco
 
     if isinstance(value, control.StateSpace):
-        return ("ss", _key(value.A), _key(value.B), _key(value.C), _key(value.D), _key(value.dt))
+        return (
+            "ss",
+            value_key(value.A),
+            value_key(value.B),
+            value_key(value.C),
+            value_key(value.D),
+            value_key(value.dt),
+        )
     if isinstance(value, mujoco.MjModel):
+        # Serializing a model costs more than the linearization it keys is worth remembering for, and
+        # inside a memo a model is not edited (its members share it: see Lab.build_model), so its key is
+        # kept by identity; the entry holds the model, so the id is not reused while the entry lives.
+        store = _store.get()
+        kept = None if store is None else store.get(("model key", id(value)))
+        if kept is not None and kept[0] is value:
+            return kept[1]
         size = mujoco.mj_sizeModel(value)
         buffer = np.empty(size, dtype=np.uint8)
         mujoco.mj_saveModel(value, None, buffer)
-        return ("model", hashlib.blake2b(buffer.tobytes()).digest())
+        key = ("model", hashlib.blake2b(buffer.tobytes()).digest())
+        if store is not None:
+            store[("model key", id(value))] = (value, key)
+        return key
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return (
             type(value).__qualname__,
-            tuple((f.name, _key(getattr(value, f.name))) for f in dataclasses.fields(value)),
+            tuple((f.name, value_key(getattr(value, f.name))) for f in dataclasses.fields(value)),
         )
     raise _UnkeyableError
 
@@ -111,7 +134,7 @@ def memoized(function: Callable[P, R]) -> Callable[P, R]:
         if store is None:
             return function(*args, **kwargs)
         try:
-            key = (function.__module__, function.__qualname__, _key(args), _key(kwargs))
+            key = (function.__module__, function.__qualname__, value_key(args), value_key(kwargs))
         except _UnkeyableError:
             return function(*args, **kwargs)
         if key not in store:

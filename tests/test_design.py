@@ -132,3 +132,15 @@ def test_thesis_prefilter_formula():
 def test_bad_matrices_get_messages_naming_them(call, message):
     with pytest.raises(ReglabError, match=message):
         call()
+
+
+def test_the_observer_controller_reports_the_continuous_lq_gain_for_its_weights():
+    # Made when the design is asked for (a sweep's members never ask): python-control's lqr on M^T Q1 M.
+    from reglab.controllers import ObserverStateFeedback
+
+    M = np.array([[1.0, 0.0]])
+    controller = ObserverStateFeedback(PENDULUM, 0.05, Q1=[[40.0]], Q2=[[0.5]], R1=np.eye(2), R2=[[0.01]], M=M)
+    design = controller.design
+    K, _, E = control.lqr(PENDULUM.A, PENDULUM.B, M.T @ [[40.0]] @ M, [[0.5]])
+    np.testing.assert_allclose(design["L_continuous"], K, rtol=1e-9)
+    np.testing.assert_allclose(np.sort_complex(design["closed_loop_poles_continuous"]), np.sort_complex(E), rtol=1e-9)

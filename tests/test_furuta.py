@@ -617,3 +617,16 @@ def test_a_runs_energies_by_the_block_are_the_per_state_energies_to_round_off(pa
     each = np.array([lab.energies(x[:2], x[2:4]) for x in X[::7]])
     scale = np.abs(each).max(axis=0)
     assert (np.abs(block[::7] - each) <= 1e-14 * scale + 1e-300).all()
+
+
+def test_the_balance_design_reports_python_controls_continuous_lq_gain_beside_its_own():
+    # The continuous gain is a comparison, made when the design is asked for: python-control's lqr.
+    from reglab.registry import load_lab
+
+    lab = load_lab("furuta")
+    p = lab.params
+    design = lab.default_controller(lab.scenario(None)).design["balance"]
+    Q1 = np.diag([p.q_arm, p.q_pendulum, p.q_arm_rate, p.q_pendulum_rate])
+    K, _, _ = control.lqr(lab.balance_model(), Q1, [[p.q_input]])
+    np.testing.assert_allclose(design["L_continuous"], K, rtol=1e-8)
+    assert not np.allclose(design["L"], K, rtol=1e-3)  # the sampled design is another gain

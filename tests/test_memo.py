@@ -100,3 +100,58 @@ def test_each_path_through_a_labs_model_edit_is_told_apart():
         assert model_bytes(lab.model) == model_bytes(fresh.model)
     assert labs[0].model is labs[1].model  # the thesis's torque drive does not read the motor
     assert labs[2].model is not labs[3].model
+
+
+def test_labs_whose_definitions_read_none_of_their_differences_share_one():
+    # The pendulum's ports and scenarios are made from its plant parameters; an LQ weight only reaches
+    # the controller's design, later.
+    from reglab.registry import load_lab
+
+    with design_memo():
+        gains = [load_lab("pendulum", None, {"q_theta": q}) for q in (500.0, 1000.0)]
+        masses = [load_lab("pendulum", None, {"m": m}) for m in (0.9, 1.1)]
+    assert gains[0].scenarios is gains[1].scenarios and gains[0].outputs is gains[1].outputs
+    assert masses[0].scenarios is not masses[1].scenarios
+    for lab in (*gains, *masses):  # each what a lab made outside any memo has
+        fresh = load_lab("pendulum", None, lab.params.as_dict())
+        assert lab.scenarios == fresh.scenarios
+        assert [p.name for p in lab.outputs] == [p.name for p in fresh.outputs]
+        assert np.array_equal(lab.initial_state(lab.scenario(None)), fresh.initial_state(fresh.scenario(None)))
+    # A scenario made from a parameter that differs is not shared: the far step of the tanks.
+    with design_memo():
+        near, far = (load_lab("tanks", None, {"far_reference": r}) for r in (0.5, 0.6))
+    assert near.scenarios != far.scenarios
+    assert far.scenarios == load_lab("tanks", None, {"far_reference": 0.6}).scenarios
+
+
+def test_a_parameters_method_counts_as_reading_every_parameter():
+    from reglab.labs.tanks import TanksParameters
+
+    from reglab.memo import ReadRecorder
+
+    recorder = ReadRecorder(TanksParameters())
+    assert recorder.A1 > 0
+    assert recorder.names == {"A1"} and not recorder.everything
+    recorder.check()  # it reads what it likes
+    assert recorder.everything
+    outer = ReadRecorder(TanksParameters())
+    inner = ReadRecorder(outer)
+    assert inner.a2 > 0
+    assert inner.names == outer.names == {"a2"}
+
+
+def test_labs_sharing_a_definition_share_its_linearization_each_with_its_own_copy():
+    from reglab.registry import load_lab
+
+    with design_memo() as store:
+        first, second = (load_lab("tanks", None, {"q_level": q}) for q in (1.0, 2.0))
+        a = first.linearize("x0")
+        a.A[0, 0] = 99.0  # the caller's copy
+        b = second.linearize("x0")
+        discrete = second.linearize("x0", dt=1.0)
+    assert sum(1 for key in store if key[0] == "lab linearization") == 2
+    fresh = load_lab("tanks", None, {"q_level": 2.0})
+    for shared, made in ((b, fresh.linearize("x0")), (discrete, fresh.linearize("x0", dt=1.0))):
+        for name in "ABCD":
+            assert np.array_equal(getattr(shared, name), getattr(made, name))
+        assert shared.dt == made.dt
