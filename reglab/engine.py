@@ -15,8 +15,8 @@ trajectory, its metrics and its spec verdict are bit for bit those of
 (``tests/test_engine.py`` checks random members of every MuJoCo lab).  That
 holds because a member is made by the same code (:func:`reglab.runner.prepare`)
 and sampled by the same code (``_ClosedLoop.control``), and because a batch
-step is ``mj_step`` ``nstep`` times then ``mj_forward``, exactly what a single
-run's plant does.  A member that diverges or whose controller fails is flagged
+step is ``mj_step`` ``nstep`` times then the stages the sensors need, exactly what
+a single run's plant does.  A member that diverges or whose controller fails is flagged
 with its error (the single run's message); the others go on.
 
 Members are grouped by what lock-step needs in common (the control period, the
@@ -373,19 +373,22 @@ def _vectorized(slots: list[_Slot], batch: PhysicsBatch, blocks: dict[str, np.nd
         slots[j].result = _failed(slots[j].index, slots[j].member, exc)
         alive[j] = False
 
+    everyone = slice(None)
     for i in range(n):
         live = np.flatnonzero(alive)
         if live.size == 0:
             return
-        X[live, i] = states[live]
+        # While every member is alive (the common case) a slice stands for them: numpy copies no index.
+        rows = everyone if live.size == len(slots) else live
+        X[rows, i] = states[rows]
         if sensor_slice is not None:
-            Y[live, i] = sensors[live, sensor_slice] + noise[live, i]
+            Y[rows, i] = sensors[rows, sensor_slice] + noise[rows, i]
         else:  # as OutputMap.read, then the noise, then the wrap: the scalar plant's operations
             block = np.empty((live.size, Y.shape[2]))
-            block[:, outputs.sensor_rows] = sensors[live][:, outputs.sensor_index]
-            block[:, outputs.state_rows] = X[live, i][:, outputs.state_index]
-            block += noise[live, i]
-            Y[live, i] = block
+            block[:, outputs.sensor_rows] = sensors[rows][:, outputs.sensor_index]
+            block[:, outputs.state_rows] = X[rows, i][:, outputs.state_index]
+            block += noise[rows, i]
+            Y[rows, i] = block
         if wrap.size:
             sample, where = Y[:, i], np.ix_(live, wrap)
             sample[where] = (sample[where] + math.pi) % (2.0 * math.pi) - math.pi
@@ -406,24 +409,25 @@ def _vectorized(slots: list[_Slot], batch: PhysicsBatch, blocks: dict[str, np.nd
             for j in live:
                 drop(int(j), wrong)
             return
-        U[live, i] = u[live]
-        finite = np.isfinite(u[live]).all(axis=1)
-        for j in live[~finite]:
-            try:
-                slots[j].loop.non_finite(u[j], t, i)
-            except ControllerError as error:
-                drop(int(j), error)
-        live = live[finite]
+        U[rows, i] = u[rows]
+        finite = np.isfinite(u[rows]).all(axis=1)
+        if not finite.all():
+            for j in live[~finite]:
+                try:
+                    slots[j].loop.non_finite(u[j], t, i)
+                except ControllerError as error:
+                    drop(int(j), error)
+            live = rows = live[finite]
         if E is not None:
-            E[live, i] = controller.state_estimates[live]
+            E[rows, i] = controller.state_estimates[rows]
         if S is not None:
-            S[live, i] = controller.signals_batch()[live]
+            S[rows, i] = controller.signals_batch()[rows]
         if i == n - 1 or live.size == 0:
             return
         for channel, value in events.get(i, ()):
-            force[live, channel] = value
+            force[rows, channel] = value
         if ctrl_index is None:
-            ctrl[live] = u[live]
+            ctrl[rows] = u[rows]
         else:
             ctrl[np.ix_(live, ctrl_index)] = u[live]
         raised = batch.step(live, k)

@@ -6,8 +6,9 @@ sensors and MuJoCo's warning counters, and three calls (load a member's start, c
 step).  :class:`MujocoBatch` implements it on ``mujoco.batch.Batch`` (CPU threads).  Another backend (a
 GPU batch such as MuJoCo Warp) implements the same class and is chosen in :func:`make_physics_batch`;
 the engine's callers (``reglab sweep``, ``reglab check``) do not change.  A backend must make a step
-what a single run's plant does (``mj_step`` ``nstep`` times, then ``mj_forward``), or its members
-will no longer be their single runs, which ``tests/test_engine.py`` checks.
+what a single run's plant does (``mj_step`` ``nstep`` times, then the stages the sensors need:
+``mj_step1`` or ``mj_forward``), or its members will no longer be their single runs, which
+``tests/test_engine.py`` checks.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from typing import Protocol
 import mujoco
 import mujoco.batch
 import numpy as np
+
+from reglab.plant import after_step_stage
 
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 _ACC = mujoco.mjtStage.mjSTAGE_ACC
@@ -41,7 +44,8 @@ class PhysicsBatch(Protocol):
         """Compute everything (``mj_forward``) at the current state of ``members``."""
 
     def step(self, members: np.ndarray, nstep: int) -> dict[int, str]:
-        """Advance ``members`` by ``nstep`` physics steps, then ``mj_forward``.
+        """Advance ``members`` by ``nstep`` physics steps, then compute their data as a single run's plant
+        does (:func:`reglab.plant.after_step_stage`).
 
         Returns ``{member: message}`` for members the simulator raised in (they keep their state).
         """
@@ -64,6 +68,7 @@ class MujocoBatch:
         self.applied_forces = self._batch.bind("qfrc_applied")
         self.sensordata = self._batch.bind("sensordata")
         self.warnings = self._batch.warning
+        self._stage = after_step_stage(m)
 
     def load(self, member: int, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         mujoco.mj_getState(model, data, self._rows[member], _INTEGRATION)
@@ -73,7 +78,7 @@ class MujocoBatch:
 
     def step(self, members: np.ndarray, nstep: int) -> dict[int, str]:
         try:
-            self._batch.step(ids=np.asarray(members, dtype=np.int32), nstep=nstep, stage=_ACC)
+            self._batch.step(ids=np.asarray(members, dtype=np.int32), nstep=nstep, stage=self._stage)
         except mujoco.batch.SimulationError as exc:
             return {int(j): self._batch.error(int(j)) for j in exc.ids}
         return {}

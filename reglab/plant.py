@@ -15,7 +15,7 @@ import numpy as np
 
 from reglab.errors import ReglabError
 
-__all__ = ["MujocoPlant", "OutputMap", "Plant", "PlantError"]
+__all__ = ["MujocoPlant", "OutputMap", "Plant", "PlantError", "after_step_stage"]
 
 
 class PlantError(Exception):
@@ -85,12 +85,28 @@ _BAD_STATE_WARNINGS = {
 }
 
 
+def after_step_stage(model: mujoco.MjModel) -> mujoco.mjtStage:
+    """How far a plant computes its data after a step: as far as its sensors need, at least velocities.
+
+    ``mjSTAGE_VEL`` (``mj_step1``: positions, velocities, their sensors) unless a sensor needs
+    accelerations or forces (``mjSTAGE_ACC``: ``mj_forward``).  The step after recomputes everything
+    from the state, so the stage changes what the data show between steps, never the trajectory; at
+    ``mjSTAGE_VEL`` the forces in the data (``actuator_force``, say) are the last substep's, those
+    that acted, rather than the new state's under a control not yet applied.  A four-tank step costs
+    a third more with ``mj_forward`` after it.
+    """
+    needs = model.sensor_needstage
+    if needs.size and int(needs.max()) >= int(mujoco.mjtStage.mjSTAGE_ACC):
+        return mujoco.mjtStage.mjSTAGE_ACC
+    return mujoco.mjtStage.mjSTAGE_VEL
+
+
 class MujocoPlant:
     """A lab's MuJoCo model and one ``MjData``, stepped ``nstep`` physics steps per control sample.
 
-    After every ``advance`` the data are brought to the new state with ``mj_forward``, so sensors,
-    body poses and the state all refer to the same instant (after ``mj_step`` alone, ``sensordata``
-    lags one physics step).  ``ctrl_index`` puts the lab's inputs into ``ctrl`` by actuator name
+    After every ``advance`` the data are brought to the new state (:func:`after_step_stage`), so
+    sensors, body poses and the state all refer to the same instant (after ``mj_step`` alone,
+    ``sensordata`` lags one physics step).  ``ctrl_index`` puts the lab's inputs into ``ctrl`` by actuator name
     (None: in order).  ``data`` may be given (a dm_control Physics' own, for the dm_env environment).
     """
 
@@ -123,6 +139,7 @@ class MujocoPlant:
         if mujoco.mj_stateSize(model, _STATE) != self.state_size:
             raise RuntimeError("mjSTATE_QPOS | QVEL | ACT does not have nq + nv + na entries")
         self.timestep = float(model.opt.timestep)
+        self._full_forward = after_step_stage(model) == mujoco.mjtStage.mjSTAGE_ACC
         self._warnings = self._warning_counts()
 
     def reset(self, state: np.ndarray, control: np.ndarray) -> None:
@@ -181,7 +198,10 @@ class MujocoPlant:
         self._write_ctrl(u)
         mujoco.mj_step(m, d, nstep)
         self.check_clock(float(d.time), t_end)
-        mujoco.mj_forward(m, d)
+        if self._full_forward:
+            mujoco.mj_forward(m, d)
+        else:
+            mujoco.mj_step1(m, d)  # positions, velocities and their sensors: what a batch's mjSTAGE_VEL computes
 
     def check_clock(self, time: float, t_end: float) -> None:
         """A PlantError when a step that should have ended at ``t_end`` ended at ``time`` much earlier.
