@@ -270,3 +270,38 @@ def test_a_design_that_is_not_a_mapping_is_named():
 
     with pytest.raises(ReglabError, match=r"Odd.design must be a dict.*got float"):
         reglab.run("pendulum", controller=Odd(), duration=0.1)
+
+
+@pytest.mark.parametrize(("lab_name", "stage"), [("tanks", "VEL"), ("pendulum", "VEL"), ("dc_motor", "ACC")])
+def test_after_a_step_the_plant_computes_what_its_sensors_need_and_the_trajectory_is_mj_forwards(lab_name, stage):
+    # The dc_motor's torque sensor needs forces (mj_forward); the others read positions and velocities.
+    import mujoco
+
+    from reglab.plant import after_step_stage
+    from reglab.registry import load_lab
+
+    lab = load_lab(lab_name)
+    m = lab.mujoco_model()
+    assert after_step_stage(m) == getattr(mujoco.mjtStage, f"mjSTAGE_{stage}")
+    plant = lab.make_plant()
+    scenario = lab.scenario(None)
+    start, u0 = lab.initial_state(scenario), lab.initial_control(scenario)
+    plant.reset(start, u0)
+    # The reference: raw MuJoCo with mj_forward after every step, as reglab 0.1 did.
+    d = mujoco.MjData(m)
+    nq, nv = m.nq, m.nv
+    d.qpos[:], d.qvel[:], d.act[:] = start[:nq], start[nq : nq + nv], start[nq + nv :]
+    d.ctrl[:] = u0
+    mujoco.mj_forward(m, d)
+    rng = np.random.default_rng(3)
+    low, high = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
+    state = np.empty(plant.state_size)
+    for i in range(40):
+        u = rng.uniform(low, high)
+        plant.advance(u, 2, float(d.time) + 2 * m.opt.timestep)
+        d.ctrl[:] = u
+        mujoco.mj_step(m, d, 2)
+        mujoco.mj_forward(m, d)
+        plant.read_state(state)
+        assert np.array_equal(state, np.concatenate([d.qpos, d.qvel, d.act])), i
+        assert np.array_equal(plant.sensordata, d.sensordata), i  # current, not one substep late
