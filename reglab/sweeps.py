@@ -25,6 +25,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+import multiprocessing
 import os
 import time as _time
 from collections.abc import Mapping, Sequence
@@ -46,6 +47,8 @@ __all__ = ["Axis", "SweepResult", "check_results_path", "parse_grid", "parse_ran
 #: a day of computing.
 CONFIRM_ABOVE = 100_000
 EXECUTORS = ("local", "ray")
+#: What a script that sweeps with worker processes must do (each worker imports the script first).
+MAIN_GUARD = 'call reglab.sweep under `if __name__ == "__main__":`, since every worker process imports the script'
 PLANT_PREFIX = "plant."
 
 
@@ -467,6 +470,10 @@ def sweep(
 
     if not isinstance(lab, str):
         raise ReglabError(f"lab must be a lab's name (str); got {type(lab).__name__}")
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        # This process is a worker importing the user's script (a spawned worker imports __main__ first),
+        # and the script sweeps at import: the sweep would start again in every worker, and their workers.
+        raise SystemExit(f"reglab: a sweep worker imported a script that sweeps at import; {MAIN_GUARD}")
     if executor not in EXECUTORS:
         raise ReglabError(f"executor {executor!r} is not known; use one of {', '.join(EXECUTORS)}")
     for name, value, low in (("seeds", seeds, 1), ("workers", workers, 1), ("chunk", chunk, 1)):
@@ -526,12 +533,18 @@ def sweep(
             rows.extend(part_rows)
             bar.update(len(part_rows))
     else:
-        import multiprocessing
+        from concurrent.futures.process import BrokenProcessPool
 
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            for part_rows in pool.map(run_chunk, jobs):
-                rows.extend(part_rows)
-                bar.update(len(part_rows))
+        try:
+            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+                for part_rows in pool.map(run_chunk, jobs):
+                    rows.extend(part_rows)
+                    bar.update(len(part_rows))
+        except BrokenProcessPool:
+            raise ReglabError(
+                "a sweep worker process ended before its members were done (killed, out of memory, or a "
+                f"script that sweeps at import: {MAIN_GUARD}); nothing of this sweep was kept"
+            ) from None
     rows.sort(key=lambda r: r["member"])
     definitions = {m.name: m for m in scen.metric_definitions(base)}
     spec = [

@@ -126,3 +126,18 @@ def test_members_that_fail_are_rows_with_their_errors():
     assert ok["error"] is None and np.isfinite(ok["margin"])
     assert "parallel-axis" in refused["error"] and not refused["passed"] and math.isnan(refused["margin"])
     assert "stopped by an error" in result.summary() and "member #1" in result.summary()
+
+
+def test_a_script_that_sweeps_with_workers_at_import_gets_one_line_saying_what_to_do(tmp_path):
+    # Each worker process imports the script first (spawn): unguarded, the sweep would start again in
+    # every worker.  The workers stop with one line, and the script's sweep fails with the remedy.
+    import subprocess
+    import sys
+
+    script = tmp_path / "unguarded.py"
+    script.write_text('import reglab\nreglab.sweep("dc_motor", seeds=2, workers=2, duration=0.05)\nprint("done")\n')
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert done.returncode != 0 and "done" not in done.stdout
+    assert 'if __name__ == "__main__":' in done.stderr.splitlines()[-1]
+    assert done.stderr.splitlines()[-1].startswith("reglab.errors.ReglabError: a sweep worker process ended")
+    assert "bootstrapping" not in done.stderr  # multiprocessing's own page of advice is not shown
