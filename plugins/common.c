@@ -127,17 +127,49 @@ static void* plugin_malloc(size_t size) {
 #define plugin_malloc malloc
 #endif
 
-int reglab_store_plugin_data(mjData* d, int instance, const void* config, size_t size, const char* plugin) {
-  void* stored = plugin_malloc(size);
-  if (!stored) {
+// The block configured from m, its ReglabBlock filled in; -1 after a warning when refused.
+static int configure_block(const mjModel* m, int instance, void* block, ReglabConfigure configure,
+                           const char* plugin) {
+  ReglabBlock* head = (ReglabBlock*)block;
+  if (configure(m, instance, block)) {
+    return -1;
+  }
+  head->bad = 0;
+  return reglab_config_source_set(&head->source, m, instance, plugin);
+}
+
+int reglab_init_block(const mjModel* m, mjData* d, int instance, size_t size, ReglabConfigure configure,
+                      const char* plugin) {
+  if (!reglab_version_ok(plugin)) {
+    return -1;
+  }
+  void* block = plugin_malloc(size);
+  if (!block) {
     // init's way to fail: MuJoCo frees the half-made mjData and raises
     // mju_error ("plugin->init failed"), after this line says why.
     mju_warning("%s: out of memory allocating its %zu bytes of plugin data", plugin, size);
     return -1;
   }
-  memcpy(stored, config, size);
-  d->plugin_data[instance] = (uintptr_t)stored;
+  memset(block, 0, size);
+  if (configure_block(m, instance, block, configure, plugin)) {
+    free(block);
+    return -1;
+  }
+  d->plugin_data[instance] = (uintptr_t)block;
   return 0;
+}
+
+void* reglab_block_for(const mjModel* m, mjData* d, int instance, ReglabConfigure configure, const char* plugin) {
+  ReglabBlock* head = (ReglabBlock*)d->plugin_data[instance];
+  if (!reglab_config_source_is(&head->source, m, instance)) {
+    if (configure_block(m, instance, head, configure, plugin)) {
+      head->bad = 1;
+      if (reglab_config_source_set(&head->source, m, instance, plugin)) {
+        head->source.size = -1;  // never matches: try again, and warn again, next time
+      }
+    }
+  }
+  return head->bad ? NULL : head;
 }
 
 void reglab_free_plugin_data(mjData* d, int instance) {

@@ -16,18 +16,18 @@
 #define PLUGIN_NAME "reglab.dcmotor"
 
 typedef struct {
+  ReglabBlock head;  // head.bad: the model's config was refused, act_dot and force are NaN
   mjtNum R, L, K;
   int actuator;
   int actadr;
-  int bad;                    // the model's config was refused: act_dot and force are NaN
-  ReglabConfigSource source;  // the model this block was configured from
 } DcMotor;
 
 static const char* kAttributes[] = {"resistance", "inductance", "motorconst"};
 
 static int dcmotor_nstate(const mjModel* m, int instance) { return 0; }
 
-static int dcmotor_configure(const mjModel* m, int instance, DcMotor* motor) {
+static int dcmotor_configure(const mjModel* m, int instance, void* block) {
+  DcMotor* motor = (DcMotor*)block;
   if (reglab_config_number(m, instance, PLUGIN_NAME, "resistance", 0, INFINITY, 1, &motor->R) ||
       reglab_config_number(m, instance, PLUGIN_NAME, "inductance", 0, INFINITY, 1, &motor->L) ||
       reglab_config_number(m, instance, PLUGIN_NAME, "motorconst", 0, INFINITY, 0, &motor->K)) {
@@ -49,34 +49,15 @@ static int dcmotor_configure(const mjModel* m, int instance, DcMotor* motor) {
   }
   motor->actuator = ids[0];
   motor->actadr = m->actuator_actadr[ids[0]];
-  motor->bad = 0;
-  return reglab_config_source_set(&motor->source, m, instance, PLUGIN_NAME);
+  return 0;
 }
 
 static int dcmotor_init(const mjModel* m, mjData* d, int instance) {
-  if (!reglab_version_ok(PLUGIN_NAME)) {
-    return -1;
-  }
-  DcMotor motor;
-  if (dcmotor_configure(m, instance, &motor)) {
-    return -1;
-  }
-  return reglab_store_plugin_data(d, instance, &motor, sizeof(motor), PLUGIN_NAME);
+  return reglab_init_block(m, d, instance, sizeof(DcMotor), dcmotor_configure, PLUGIN_NAME);
 }
 
-// The block, configured from the model being stepped (see ReglabConfigSource);
-// NULL when that model's config is refused (said once per model, by a warning).
 static const DcMotor* dcmotor_for(const mjModel* m, mjData* d, int instance) {
-  DcMotor* motor = (DcMotor*)d->plugin_data[instance];
-  if (!reglab_config_source_is(&motor->source, m, instance)) {
-    if (dcmotor_configure(m, instance, motor)) {
-      motor->bad = 1;
-      if (reglab_config_source_set(&motor->source, m, instance, PLUGIN_NAME)) {
-        motor->source.size = -1;  // never matches: try again, and warn again, next time
-      }
-    }
-  }
-  return motor->bad ? NULL : motor;
+  return (const DcMotor*)reglab_block_for(m, d, instance, dcmotor_configure, PLUGIN_NAME);
 }
 
 static void dcmotor_destroy(mjData* d, int instance) { reglab_free_plugin_data(d, instance); }

@@ -23,6 +23,7 @@
 #define PLUGIN_NAME "reglab.fourtank"
 
 typedef struct {
+  ReglabBlock head;  // head.bad: the model's config was refused, act_dot and force are NaN
   mjtNum A[4];       // tank cross sections
   mjtNum a[4];       // outlet cross sections
   mjtNum k[2];       // pump gains (flow per volt)
@@ -30,8 +31,6 @@ typedef struct {
   mjtNum g;          // gravitational acceleration
   int pump[2];       // actuator ids of pump 1 and pump 2
   int actadr;        // first of the four levels in mjData.act
-  int bad;           // the model's config was refused: act_dot and force are NaN
-  ReglabConfigSource source;  // the model this block was configured from
 } FourTank;
 
 static const char* kAttributes[] = {"A1", "A2", "A3", "A4", "a1", "a2", "a3",
@@ -39,7 +38,8 @@ static const char* kAttributes[] = {"A1", "A2", "A3", "A4", "a1", "a2", "a3",
 
 static int fourtank_nstate(const mjModel* m, int instance) { return 0; }
 
-static int fourtank_configure(const mjModel* m, int instance, FourTank* t) {
+static int fourtank_configure(const mjModel* m, int instance, void* block) {
+  FourTank* t = (FourTank*)block;
   static const char* area_keys[] = {"A1", "A2", "A3", "A4"};
   static const char* outlet_keys[] = {"a1", "a2", "a3", "a4"};
   for (int i = 0; i < 4; i++) {
@@ -78,34 +78,15 @@ static int fourtank_configure(const mjModel* m, int instance, FourTank* t) {
                 "(declare the two actuators next to each other)");
     return -1;
   }
-  t->bad = 0;
-  return reglab_config_source_set(&t->source, m, instance, PLUGIN_NAME);
+  return 0;
 }
 
-// The block, configured from the model being stepped (see ReglabConfigSource);
-// NULL when that model's config is refused (said once per model, by a warning).
 static const FourTank* fourtank_for(const mjModel* m, mjData* d, int instance) {
-  FourTank* t = (FourTank*)d->plugin_data[instance];
-  if (!reglab_config_source_is(&t->source, m, instance)) {
-    if (fourtank_configure(m, instance, t)) {
-      t->bad = 1;
-      if (reglab_config_source_set(&t->source, m, instance, PLUGIN_NAME)) {
-        t->source.size = -1;  // never matches: try again, and warn again, next time
-      }
-    }
-  }
-  return t->bad ? NULL : t;
+  return (const FourTank*)reglab_block_for(m, d, instance, fourtank_configure, PLUGIN_NAME);
 }
 
 static int fourtank_init(const mjModel* m, mjData* d, int instance) {
-  if (!reglab_version_ok(PLUGIN_NAME)) {
-    return -1;
-  }
-  FourTank t;
-  if (fourtank_configure(m, instance, &t)) {
-    return -1;
-  }
-  return reglab_store_plugin_data(d, instance, &t, sizeof(t), PLUGIN_NAME);
+  return reglab_init_block(m, d, instance, sizeof(FourTank), fourtank_configure, PLUGIN_NAME);
 }
 
 static void fourtank_destroy(mjData* d, int instance) { reglab_free_plugin_data(d, instance); }

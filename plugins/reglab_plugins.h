@@ -44,13 +44,9 @@ int reglab_read_controls(const mjModel* m, const mjData* d, const int* ids, int 
 // to `max` ids to `ids` and returns how many there are.
 int reglab_instance_actuators(const mjModel* m, int instance, int* ids, int max);
 
-// A plugin's configuration lives as a malloc'd block in d->plugin_data[instance],
-// one per mjData, made by init.  store: allocate and fill it (returns -1, after a
-// warning, when out of memory; MuJoCo then refuses the model or the mjData with
-// "plugin->init failed").
-// free: release it (destroy).  copy: make dest's block equal src's, in place
-// (mj_copyData copies plugin_state but keeps dest's own plugin_data pointers).
-int reglab_store_plugin_data(mjData* d, int instance, const void* config, size_t size, const char* plugin);
+// free: release an instance's block of plugin data (destroy).  copy: make
+// dest's block equal src's, in place (mj_copyData copies plugin_state but keeps
+// dest's own plugin_data pointers).
 void reglab_free_plugin_data(mjData* d, int instance);
 void reglab_copy_plugin_data(mjData* dest, const mjData* src, int instance, size_t size, const char* plugin);
 
@@ -74,6 +70,31 @@ int reglab_config_source_set(ReglabConfigSource* source, const mjModel* m, int i
 // 1 when *source was recorded from m's config of instance (same model, same
 // text: a model freed and another made at its address is caught by the text).
 int reglab_config_source_is(const ReglabConfigSource* source, const mjModel* m, int instance);
+
+// A plugin's configuration lives as a malloc'd block in d->plugin_data[instance],
+// one per mjData, made by init.  Every plugin's block begins with a ReglabBlock:
+// whether the model it was last configured from was refused, and which model
+// and config text that was.
+typedef struct {
+  int bad;                    // that model's config was refused: the plugin's outputs are NaN
+  ReglabConfigSource source;  // the model the block was configured from
+} ReglabBlock;
+
+// A plugin's parser: instance's config of m into `block` (a plugin's own struct,
+// whose first member is a ReglabBlock); 0, or -1 after a warning saying why.
+typedef int (*ReglabConfigure)(const mjModel* m, int instance, void* block);
+
+// init: check the MuJoCo version, allocate a block of `size` bytes and configure
+// it from m.  Returns -1 after a warning when the version differs, the config is
+// refused or memory runs out; MuJoCo then refuses the model or the mjData with
+// "plugin->init failed".
+int reglab_init_block(const mjModel* m, mjData* d, int instance, size_t size, ReglabConfigure configure,
+                      const char* plugin);
+
+// The instance's block, configured from m (the model being stepped: see
+// ReglabConfigSource), reconfigured first when it was made from another model;
+// NULL when m's config is refused (said once per model, by a warning).
+void* reglab_block_for(const mjModel* m, mjData* d, int instance, ReglabConfigure configure, const char* plugin);
 
 void reglab_register_fourtank(void);
 void reglab_register_dcmotor(void);
