@@ -135,6 +135,14 @@ class Lab(ABC, Generic[P]):
     max_samples: ClassVar[int] = 20_000_000
 
     params: P
+    model: mujoco.MjModel | None
+    states: Ports[StatePort]
+    inputs: Ports[InputPort]
+    outputs: Ports[OutputPort]
+    references: Ports[ReferencePort]
+    derived: Ports[Port]
+    operating_points: dict[str, OperatingPoint]
+    scenarios: dict[str, Scenario]
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -174,6 +182,8 @@ class Lab(ABC, Generic[P]):
             shared = store.get(self._definition_key(names))
             if shared is not None:
                 self.__dict__.update(shared)
+                # Each lab its own mappings (a script may add a scenario to one lab); their values are frozen.
+                self.scenarios, self.operating_points = dict(self.scenarios), dict(self.operating_points)
                 return
         params, recorder = self.params, ReadRecorder(self.params)
         self.params = recorder  # type: ignore[assignment]
@@ -192,13 +202,13 @@ class Lab(ABC, Generic[P]):
 
     def _define(self) -> None:
         self.model = self.build_model()
-        self.states: Ports[StatePort] = Ports("state", self.make_states())
-        self.inputs: Ports[InputPort] = Ports("input", self._complete_inputs(self.make_inputs()))
-        self.outputs: Ports[OutputPort] = Ports("output", self.make_outputs())
-        self.references: Ports[ReferencePort] = Ports("reference", self.make_references())
-        self.derived: Ports[Port] = Ports("derived signal", self.derived_signals())
-        self.operating_points: dict[str, OperatingPoint] = dict(self.make_operating_points())
-        self.scenarios: dict[str, Scenario] = dict(self.make_scenarios())
+        self.states = Ports("state", self.make_states())
+        self.inputs = Ports("input", self._complete_inputs(self.make_inputs()))
+        self.outputs = Ports("output", self.make_outputs())
+        self.references = Ports("reference", self.make_references())
+        self.derived = Ports("derived signal", self.derived_signals())
+        self.operating_points = dict(self.make_operating_points())
+        self.scenarios = dict(self.make_scenarios())
         self._check_definition()
 
     def _definition_key(self, names: tuple[str, ...]) -> tuple[Any, ...]:
@@ -526,8 +536,8 @@ class Lab(ABC, Generic[P]):
             return self._linearize(at, dt)
         # In a sweep, members sharing a definition (see __init__) share its linearizations; the entry
         # holds what the linearization is made from, so their ids are not reused while it lives.
-        made_from = (self.model, self.states, self.inputs, self.outputs, self.operating_points)
-        key = ("lab linearization", type(self), tuple(map(id, made_from)), repr(at), repr(dt))
+        made_from = (self.model, self.states, self.inputs, self.outputs, self.operating_point(at))
+        key = ("lab linearization", type(self), tuple(map(id, made_from)), repr(dt))
         kept = store.get(key)
         if kept is None or any(a is not b for a, b in zip(kept[0], made_from, strict=True)):
             kept = store[key] = (made_from, self._linearize(at, dt))

@@ -110,8 +110,11 @@ def test_labs_whose_definitions_read_none_of_their_differences_share_one():
     with design_memo():
         gains = [load_lab("pendulum", None, {"q_theta": q}) for q in (500.0, 1000.0)]
         masses = [load_lab("pendulum", None, {"m": m}) for m in (0.9, 1.1)]
-    assert gains[0].scenarios is gains[1].scenarios and gains[0].outputs is gains[1].outputs
-    assert masses[0].scenarios is not masses[1].scenarios
+    assert gains[0].scenario(None) is gains[1].scenario(None) and gains[0].outputs is gains[1].outputs
+    gains[0].scenarios["mine"] = gains[0].scenario(None)  # each lab has its own mapping
+    assert "mine" not in gains[1].scenarios
+    del gains[0].scenarios["mine"]
+    assert masses[0].scenario(None) is not masses[1].scenario(None)
     for lab in (*gains, *masses):  # each what a lab made outside any memo has
         fresh = load_lab("pendulum", None, lab.params.as_dict())
         assert lab.scenarios == fresh.scenarios
