@@ -168,39 +168,18 @@ class Lab(ABC, Generic[P]):
             P,
             self.parameter_type.resolve(self.parameter_sets[self.parameter_set], overrides or {}, owner=self.name),
         )
-        from reglab.memo import ReadRecorder, active
+        from reglab.memo import made_once
 
-        store = active()
-        if store is None:
-            self._define()
-            return
         # In a sweep, members that differ only in parameters the definition does not read (a gain the
-        # controller's design reads later) share one definition: it is a function of the parameters it
-        # reads, as the compiled model is (see build_model), and it was checked when it was made.
-        traces = (type(self), "parameters the definition reads")
-        for names in store.get(traces, ()):
-            shared = store.get(self._definition_key(names))
-            if shared is not None:
-                self.__dict__.update(shared)
-                # Each lab its own mappings (a script may add a scenario to one lab); their values are frozen.
-                self.scenarios, self.operating_points = dict(self.scenarios), dict(self.operating_points)
-                return
-        params, recorder = self.params, ReadRecorder(self.params)
-        self.params = recorder  # type: ignore[assignment]
-        try:
-            self._define()
-        finally:
-            self.params = params
-        declared = tuple(self.parameter_type.declaration())
-        names = declared if recorder.everything else tuple(n for n in declared if n in recorder.names)
-        if names not in store.setdefault(traces, []):
-            store[traces].append(names)
-        store[self._definition_key(names)] = {name: self.__dict__[name] for name in self._DEFINITION}
+        # controller's design reads later) share one definition, made and checked once.
+        self.__dict__.update(made_once(self, ("definition", self.parameter_set), self._define))
+        # Each lab its own mappings (a script may add a scenario to one lab); their values are frozen.
+        self.scenarios, self.operating_points = dict(self.scenarios), dict(self.operating_points)
 
     #: What :meth:`_define` makes: members of a sweep with equal definitions share these.
     _DEFINITION = ("model", "states", "inputs", "outputs", "references", "derived", "operating_points", "scenarios")
 
-    def _define(self) -> None:
+    def _define(self) -> dict[str, Any]:
         self.model = self.build_model()
         self.states = Ports("state", self.make_states())
         self.inputs = Ports("input", self._complete_inputs(self.make_inputs()))
@@ -210,10 +189,7 @@ class Lab(ABC, Generic[P]):
         self.operating_points = dict(self.make_operating_points())
         self.scenarios = dict(self.make_scenarios())
         self._check_definition()
-
-    def _definition_key(self, names: tuple[str, ...]) -> tuple[Any, ...]:
-        values = tuple((n, repr(getattr(self.params, n))) for n in names)
-        return (type(self), "definition", self.parameter_set, values)
+        return {name: self.__dict__[name] for name in self._DEFINITION}
 
     # --------------------------------------------------------------- the model
     @property
@@ -223,27 +199,22 @@ class Lab(ABC, Generic[P]):
 
     def build_model(self) -> mujoco.MjModel | None:
         """Compile the lab's MJCF with the parameters applied by :meth:`edit_model`."""
-        from reglab.assets import mjcf_path
-
-        if self.mjcf is None:
+        mjcf = self.mjcf
+        if mjcf is None:
             raise RuntimeError(f"lab {self.name} names no MJCF file")
         if self.plugins:
             from reglab.plugins import load_plugins
 
             load_plugins()
-        from reglab.memo import ReadRecorder, active
+        from reglab.memo import made_once
 
-        store = active()
-        traces = (type(self), self.mjcf, "parameters edit_model reads")
-        if store is not None:
-            # In a sweep, a model is compiled once per distinct value of the parameters it is made from:
-            # edit_model is a function of the parameters it reads, so equal values of one of its recorded
-            # read sets mean the same path through it, the same reads and the same model.
-            for names in store.get(traces, ()):
-                model = store.get(self._model_key(names))
-                if model is not None:
-                    return model
-        path = mjcf_path(self.mjcf)
+        # In a sweep, a model is compiled once per distinct value of the parameters edit_model reads.
+        return made_once(self, ("model", mjcf), lambda: self._compile(mjcf))
+
+    def _compile(self, mjcf: str) -> mujoco.MjModel:
+        from reglab.assets import mjcf_path
+
+        path = mjcf_path(mjcf)
 
         def refuse(exc: Exception) -> ReglabError:
             return ReglabError(f"the MJCF of lab {self.name} ({path.name}) does not compile: {compiler_message(exc)}")
@@ -252,29 +223,11 @@ class Lab(ABC, Generic[P]):
             spec = mujoco.MjSpec.from_file(str(path))
         except ValueError as exc:  # MuJoCo's parser message
             raise refuse(exc) from None
-        if store is None:
-            self.edit_model(spec)
-        else:
-            params, recorder = self.params, ReadRecorder(self.params)
-            self.params = recorder  # type: ignore[assignment]
-            try:
-                self.edit_model(spec)
-            finally:
-                self.params = params
-            declared = tuple(self.parameter_type.declaration())
-            names = declared if recorder.everything else tuple(n for n in declared if n in recorder.names)
+        self.edit_model(spec)
         try:
-            model = spec.compile()
+            return spec.compile()
         except ValueError as exc:  # MuJoCo's compiler message
             raise refuse(exc) from None
-        if store is not None:
-            if names not in store.setdefault(traces, []):
-                store[traces].append(names)
-            store[self._model_key(names)] = model
-        return model
-
-    def _model_key(self, names: tuple[str, ...]) -> tuple[Any, ...]:
-        return (type(self), self.mjcf, "model", tuple((n, repr(getattr(self.params, n))) for n in names))
 
     def edit_model(self, spec: mujoco.MjSpec) -> None:
         """Write ``self.params`` into the model specification before it is compiled."""

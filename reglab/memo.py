@@ -7,6 +7,8 @@ and designs the same Kalman filter.  Inside :func:`design_memo` (the engine open
 results by the exact values of their arguments (arrays and models by their bytes) and hand each
 caller a deep copy.  The functions are deterministic (one BLAS thread), so a remembered result is
 the one a new computation would give, bit for bit; outside a memo, nothing changes.
+:func:`made_once` does the same for what a lab makes from its own parameters (its compiled model,
+its definition), keyed by the values of the parameters it was seen to read.
 """
 
 from __future__ import annotations
@@ -72,6 +74,43 @@ class ReadRecorder:
         else:
             object.__setattr__(self, "everything", True)
         return getattr(object.__getattribute__(self, "_params"), name)
+
+
+_MISSING = object()
+
+
+def made_once(owner: Any, what: tuple[Any, ...], make: Callable[[], R]) -> R:
+    """``make()``; inside a memo, its result remembered for equal values of the parameters it reads.
+
+    ``make`` is a function of ``owner.params`` (a lab's parameters): it runs under a
+    :class:`ReadRecorder` standing in for them, so the parameters it reads are known, and equal values
+    of one of its recorded read sets mean the same path through it, the same reads and the same result.
+    Results are remembered per ``(type(owner), *what)``; ``make`` may itself call :func:`made_once`.
+    """
+    store = _store.get()
+    if store is None:
+        return make()
+    traces = (type(owner), what, "parameters read")
+
+    def key(names: tuple[str, ...]) -> tuple[Any, ...]:
+        return (type(owner), *what, tuple((n, repr(getattr(owner.params, n))) for n in names))
+
+    for names in store.get(traces, ()):
+        found = store.get(key(names), _MISSING)
+        if found is not _MISSING:
+            return found
+    params, recorder = owner.params, ReadRecorder(owner.params)
+    owner.params = recorder
+    try:
+        value = make()
+    finally:
+        owner.params = params
+    declared = tuple(type(owner).parameter_type.declaration())
+    names = declared if recorder.everything else tuple(n for n in declared if n in recorder.names)
+    if names not in store.setdefault(traces, []):
+        store[traces].append(names)
+    store[key(names)] = value
+    return value
 
 
 def value_key(value: Any) -> Any:

@@ -113,6 +113,10 @@ def test_labs_whose_definitions_read_none_of_their_differences_share_one():
     assert gains[0].scenario(None) is gains[1].scenario(None) and gains[0].outputs is gains[1].outputs
     gains[0].scenarios["mine"] = gains[0].scenario(None)  # each lab has its own mapping
     assert "mine" not in gains[1].scenarios
+    with design_memo():  # the one a later lab shares is the definition's, not the first lab's
+        first = load_lab("pendulum", None, {"q_theta": 500.0})
+        first.scenarios["mine"] = first.scenario(None)
+        assert "mine" not in load_lab("pendulum", None, {"q_theta": 900.0}).scenarios
     del gains[0].scenarios["mine"]
     assert masses[0].scenario(None) is not masses[1].scenario(None)
     for lab in (*gains, *masses):  # each what a lab made outside any memo has
