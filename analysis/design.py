@@ -116,14 +116,10 @@ _METHODS = ("eigenvectors", "schur")
 
 
 def _matrix(value: Any, name: str, vector: Literal["column", "row", "diag"] | None = None) -> np.ndarray:
-    """:func:`reglab.checks.as_matrix`, refusing first what it would let through.
-
-    ``None`` would become NaN (and be reported as "contains NaN"), and complex entries would lose
-    their imaginary part with only a ComplexWarning; a complex array whose imaginary part is zero
-    (what ``np.linalg.eigvals`` returns for real eigenvalues) is accepted as its real part.
+    """:func:`reglab.checks.as_matrix`, accepting as its real part a complex array whose imaginary part
+    is zero (what ``np.linalg.eigvals`` returns for real eigenvalues); other complex arrays are refused
+    with the size of their imaginary parts.
     """
-    if value is None:
-        raise ReglabError(f"{name} must be a real matrix; got None")
     try:
         complex_ = np.iscomplexobj(value)
     except (TypeError, ValueError):  # ragged lists and the like: as_matrix words it

@@ -100,7 +100,11 @@ def as_matrix(
     """
     if value is None:
         raise error(f"{name} must be a real matrix; got None")
-    if np.iscomplexobj(value):
+    try:
+        complex_ = np.iscomplexobj(value)
+    except (TypeError, ValueError):  # ragged lists and the like: the conversion below words it
+        complex_ = False
+    if complex_:
         # float() of a complex array drops the imaginary part with only a warning: refuse it instead.
         raise error(f"{name} must be a real matrix; got complex values")
     try:

@@ -467,6 +467,11 @@ API = [
     ("settling_time(t, y) lengths", _analysis("settling_time", np.arange(5.0), np.zeros(4), 1.0), "same length"),
     ("solve_are(complex A)", _analysis("solve_are", [[1j]], [[1.0]], [[1.0]], [[1.0]], [[1.0]]), "real matrix"),
     ("as_matrix(None)", lambda: __import__("reglab.checks").checks.as_matrix(None, "Q1"), "got None"),
+    (
+        "as_matrix(ragged)",
+        lambda: __import__("reglab.checks").checks.as_matrix([[1.0, 0.0], [1.0]], "Mr"),
+        "Mr must be a real matrix; got list",
+    ),
 ]
 
 
