@@ -27,7 +27,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 from reglab.analysis.riccati import solve_are
 
-from reglab.checks import as_matrix, sample_time
+from reglab.checks import as_matrix, real_part, sample_time
 from reglab.errors import ReglabError, RiccatiError
 from reglab.memo import memoized
 
@@ -120,18 +120,7 @@ def _matrix(value: Any, name: str, vector: Literal["column", "row", "diag"] | No
     is zero (what ``np.linalg.eigvals`` returns for real eigenvalues); other complex arrays are refused
     with the size of their imaginary parts.
     """
-    try:
-        complex_ = np.iscomplexobj(value)
-    except (TypeError, ValueError):  # ragged lists and the like: as_matrix words it
-        complex_ = False
-    if complex_:
-        imaginary = np.abs(np.imag(value))
-        if imaginary.size and float(imaginary.max()) > 0:
-            raise ReglabError(
-                f"{name} must be real; it has complex entries (imaginary parts up to {float(imaginary.max()):.3g})"
-            )
-        value = np.real(value)
-    return as_matrix(value, name, vector=vector)
+    return as_matrix(real_part(value, name), name, vector=vector)
 
 
 def _check_weight(Q: np.ndarray, name: str, *, definite: bool) -> None:

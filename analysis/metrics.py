@@ -41,7 +41,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike
 
-from reglab.checks import number
+from reglab.checks import number, real_part
 from reglab.errors import ReglabError
 
 __all__ = [
@@ -84,18 +84,7 @@ def _signal(value: Any, name: str) -> np.ndarray:
     """``value`` as a 1-D float array: one signal, real, given as a sequence or an (N,), (N, 1) or (1, N) array."""
     if value is None or isinstance(value, str | bytes):
         raise ReglabError(f"{name} must be an array of real numbers; got {type(value).__name__}")
-    try:
-        complex_ = np.iscomplexobj(value)
-    except (TypeError, ValueError):  # ragged lists and the like: the conversion below words it
-        complex_ = False
-    if complex_:
-        # numpy would drop the imaginary part with only a ComplexWarning.
-        imaginary = np.abs(np.imag(value))
-        if imaginary.size and float(imaginary.max()) > 0:
-            raise ReglabError(
-                f"{name} must be real; it has complex samples (imaginary parts up to {imaginary.max():.3g})"
-            )
-        value = np.real(value)
+    value = real_part(value, name, "samples")
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

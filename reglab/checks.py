@@ -14,7 +14,7 @@ import numpy as np
 
 from reglab.errors import ReglabError
 
-__all__ = ["as_matrix", "interval", "number", "sample_time", "seed"]
+__all__ = ["as_matrix", "interval", "number", "real_part", "sample_time", "seed"]
 
 
 def interval(low: float, high: float, *, low_open: bool = False, high_open: bool = False, unit: str = "") -> str:
@@ -80,6 +80,26 @@ def seed(value: Any, name: str = "seed") -> int:
     if number_ < 0:
         raise ReglabError(f"{name} must be a non-negative integer; got {value!r}")
     return number_
+
+
+def real_part(value: Any, name: str, entries: str = "entries") -> Any:
+    """``value``, or its real part when it is complex with a zero imaginary part (``np.linalg.eigvals``
+    of real poles); a complex ``value`` with a nonzero one is refused, naming ``name`` (numpy would drop
+    it with only a ComplexWarning).  What is not an array at all passes unchanged: the conversion after
+    this names the argument.
+    """
+    try:
+        complex_ = np.iscomplexobj(value)
+    except (TypeError, ValueError):  # ragged lists and the like
+        return value
+    if not complex_:
+        return value
+    imaginary = np.abs(np.imag(value))
+    if imaginary.size and float(imaginary.max()) > 0:
+        raise ReglabError(
+            f"{name} must be real; it has complex {entries} (imaginary parts up to {float(imaginary.max()):.3g})"
+        )
+    return np.real(value)
 
 
 def as_matrix(
