@@ -11,7 +11,11 @@ from reglab.analysis import RiccatiError, care_residual, is_detectable, is_stabi
 
 def random_stabilizable(rng: np.random.Generator):
     n = int(rng.integers(1, 7))
-    nu = int(rng.integers(1, n + 1))
+    return _stabilizable_problem(rng, n, int(rng.integers(1, n + 1)))
+
+
+def _stabilizable_problem(rng: np.random.Generator, n: int, nu: int):
+    """A random (A, B, M, Q1, Q2): (A, B) stabilizable, (A, M) detectable, Q1 and Q2 positive definite."""
     nz = int(rng.integers(1, n + 1))
     while True:
         A = rng.normal(size=(n, n))
@@ -155,17 +159,7 @@ def test_helpers_refuse_complex_input():
 def badly_scaled(rng: np.random.Generator):
     """A random stabilizable-detectable system (n 2..6, m 1..3) in badly scaled units: x_new = diag(10^k) x."""
     n, nu = int(rng.integers(2, 7)), int(rng.integers(1, 4))
-    nz = int(rng.integers(1, n + 1))
-    while True:
-        A = rng.normal(size=(n, n))
-        B = rng.normal(size=(n, nu))
-        M = rng.normal(size=(nz, n))
-        if is_stabilizable(A, B) and is_detectable(A, M):
-            break
-    R1 = rng.normal(size=(nz, nz))
-    Q1 = R1 @ R1.T + 0.1 * np.eye(nz)
-    R2 = rng.normal(size=(nu, nu))
-    Q2 = R2 @ R2.T + 0.1 * np.eye(nu)
+    A, B, M, Q1, Q2 = _stabilizable_problem(rng, n, nu)
     d = 10.0 ** rng.uniform(-3.0, 3.0, size=n)
     return A * d[:, None] / d, B * d[:, None], M / d, Q1, Q2
 
