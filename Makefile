@@ -7,10 +7,11 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.reglab-installed
 # The editable install maps each module to its file when it is made: reinstall when files come or go,
 # or when the build (C plugins, MJCF assets, package layout) changes.
-MODULES := $(sort $(wildcard reglab/*.py labs/*.py controllers/*.py analysis/*.py))
+MODULES := $(sort $(wildcard reglab/*.py reglab/*/*.py labs/*.py controllers/*.py analysis/*.py))
 MODULE_LIST := $(VENV)/.reglab-modules
 SOURCES := pyproject.toml CMakeLists.txt $(wildcard assets/mjcf/*.xml plugins/*.c plugins/*.h) $(MODULE_LIST)
-# mypy reads the packages where they install: a tree of links, build/typecheck/reglab/{labs,controllers,analysis}.
+# mypy reads the packages where they install: a tree of links, build/typecheck/reglab/{labs,controllers,analysis},
+# beside reglab's own modules and sub-packages.
 TYPECHECK := build/typecheck
 
 .PHONY: demo test lint typecheck bench clean FORCE
@@ -39,6 +40,7 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	rm -rf $(TYPECHECK) && mkdir -p $(TYPECHECK)/reglab
 	for f in reglab/*.py; do ln -s ../../../$$f $(TYPECHECK)/reglab/; done
+	for d in reglab/*/; do case $$d in *__pycache__*) ;; *) ln -s ../../../$${d%/} $(TYPECHECK)/reglab/;; esac; done
 	ln -s ../../../labs ../../../controllers ../../../analysis $(TYPECHECK)/reglab/
 	cd $(TYPECHECK) && ../../$(BIN)/mypy --config-file ../../pyproject.toml -p reglab
 

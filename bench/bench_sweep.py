@@ -32,6 +32,7 @@ import reglab
 from reglab.engine import Member, run_members
 from reglab.registry import load_lab
 from reglab.runner import prepare
+from reglab.simulation.plants import MujocoSingle
 from reglab.threads import one_blas_thread
 
 
@@ -52,8 +53,8 @@ def ceiling(lab_name: str, members: int, nthread: int) -> Callable[[], None]:
     ticks, nstep = setup.episode.n_samples, setup.connection.nstep
     model = lab.mujoco_model()
     state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
-    plant = lab.make_plant()
-    plant.reset(setup.episode.initial_state(), setup.episode.initial_control())
+    plant = MujocoSingle(model, lab.output_map(), ctrl_index=lab.input_order())
+    plant.reset(0, setup.episode.initial_state(), setup.episode.initial_control())
     mujoco.mj_getState(model, plant.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)  # type: ignore[attr-defined]
 
     def rollouts() -> None:

@@ -18,7 +18,7 @@ with a right half-plane zero has no such feedforward.
 
 No MuJoCo model: the plant is G in the observable canonical form of the
 thesis (states x1, x2, x3, output y = x1), stepped exactly between samples
-(:class:`reglab.lti.LtiPlant`).  The controller (:class:`reglab.controllers.ReferenceFeedforward`)
+(:class:`reglab.simulation.plants.LtiPlants`).  The controller (:class:`reglab.controllers.ReferenceFeedforward`)
 realizes F, Gm and Ff in state space -- Ff in exactly the thesis's observable
 canonical form (3.3.1) -- and runs them at ``control_period`` (1 ms), each
 discretized by zero-order hold: exact for Gm and Ff, whose input (the

@@ -254,22 +254,55 @@ def free_responses(
     t, x_nonlinear, x_linear : ndarray
         Times (s) and states ``[qpos, qvel, act]`` (rows per sample).
     """
+    (nonlinear,) = _nonlinear_responses(lab, scenario, [amplitude])
+    return _linear_response(lab, scenario, amplitude, nonlinear)
+
+
+def _nonlinear_responses(lab: Lab, scenario: ComparisonScenario, amplitudes: Sequence[float]) -> list[np.ndarray]:
+    """The MuJoCo model's free responses, one per amplitude: runs of the closed loop (all of them at once, as
+    members) with the input held at the operating point's by an open-loop controller."""
+    from reglab.connection import connect
+    from reglab.controllers.open_loop import OpenLoop
+    from reglab.engine import simulate_setups
+    from reglab.runner import RunSetup
+
     point = lab.operating_point(scenario.operating_point)
     x0, u0 = _point_state(lab, point), lab.point_input(point)
     d = np.array([scenario.direction.get(n, 0.0) for n in lab.states.names])
-    h = lab.control_period
-    k = round(h / lab.plant_timestep())
-    n = math.floor(scenario.duration / h + 1e-9) + 1
-    t = np.arange(n) * h
-    # The nonlinear model: raw MuJoCo steps, input held (as the runner does).
-    plant = lab.make_plant()
-    plant.reset(x0 + amplitude * d, u0)
-    nonlinear = np.empty((n, x0.size))
-    for i in range(n):
-        plant.read_state(nonlinear[i])
-        if i < n - 1:
-            plant.advance(u0, k, t[i + 1])
-    # The linear model: x0 + expm(A t) a d, by powers of the exact one-sample map.
+    setups = []
+    for amplitude in amplitudes:
+        start = x0 + amplitude * d
+        free = Scenario(
+            name=f"{scenario.name} (free response)",
+            description=scenario.description,
+            duration=scenario.duration,
+            reference=scenario.reference,
+            spec=Spec(()),
+            initial_state={name: float(v) for name, v in zip(lab.states.names, start, strict=True)},
+        )
+        hold = OpenLoop(Reference(tuple(float(v) for v in u0)), lab.control_period)
+        connection = connect(lab, hold, free)
+        episode = Episode(lab, free, seed=0, sample_time=connection.sample_time, duration=free.duration)
+        setups.append(RunSetup(lab, lab, free, hold, connection, episode, {}))
+    out = []
+    for run in simulate_setups(setups):
+        if run.error is not None:
+            raise run.error
+        assert run.trajectory is not None
+        out.append(run.trajectory.values("state"))
+    return out
+
+
+def _linear_response(
+    lab: Lab, scenario: ComparisonScenario, amplitude: float, nonlinear: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Times, the nonlinear response and the linear model's, ``x0 + expm(A t) a d`` by powers of the exact
+    one-sample map."""
+    point = lab.operating_point(scenario.operating_point)
+    x0 = _point_state(lab, point)
+    d = np.array([scenario.direction.get(n, 0.0) for n in lab.states.names])
+    n = nonlinear.shape[0]
+    t = np.arange(n) * lab.control_period
     step = _one_sample_map(lab, scenario)
     linear = np.empty_like(nonlinear)
     dx = amplitude * d
@@ -303,12 +336,15 @@ def error_sweep(lab: Lab, scenario: ComparisonScenario) -> dict[str, Any]:
         is within it), ``unit``, ``operating_point``.
     """
 
-    def error(a: float) -> float:
-        _, nonlinear, linear = free_responses(lab, scenario, a)
-        return linearization_error(lab, scenario, nonlinear, linear)
+    def errors_at(amplitudes: Sequence[float]) -> list[float]:
+        out = []
+        for a, nonlinear in zip(amplitudes, _nonlinear_responses(lab, scenario, amplitudes), strict=True):
+            _, _, linear = _linear_response(lab, scenario, a, nonlinear)
+            out.append(linearization_error(lab, scenario, nonlinear, linear))
+        return out
 
     amplitudes = list(scenario.amplitudes)
-    errors = [error(a) for a in amplitudes]
+    errors = errors_at(amplitudes)
     tol = scenario.tolerance
     above = [i for i, e in enumerate(errors) if not e <= tol]
     if not above:
@@ -328,7 +364,7 @@ def error_sweep(lab: Lab, scenario: ComparisonScenario) -> dict[str, Any]:
             limit = lo * math.exp(math.log(tol / e_lo) / slope)
             if iteration == 2:
                 break
-            e_mid = error(limit)
+            (e_mid,) = errors_at([limit])
             if e_mid <= tol:
                 lo, e_lo = limit, e_mid
             else:

@@ -14,7 +14,7 @@ It declares
 Everything a lab declares is checked when the lab is made: a spec naming a metric the lab does not
 compute, a panel or a line naming a column no run has, a scenario starting a state the lab lacks --
 each raises there, with the names the lab does have.  Running a lab is :func:`reglab.run`; the
-stepping loop lives in :mod:`reglab.runner`, once, for every lab.
+stepping loop lives in :mod:`reglab.simulation.loop`, once, for every lab.
 """
 
 from __future__ import annotations
@@ -33,9 +33,9 @@ import numpy as np
 from reglab.analysis import OperatingPoint, linearize, linearize_discrete, sensor_indices
 from reglab.errors import ReglabError
 from reglab.parameters import NoParameters, Parameters
-from reglab.plant import MujocoPlant, OutputMap, Plant
 from reglab.ports import InputPort, OutputPort, Port, Ports, ReferencePort, StatePort
 from reglab.scenario import Scenario
+from reglab.simulation.plants import OutputMap
 from reglab.spec import Line, Metric
 
 if TYPE_CHECKING:
@@ -336,10 +336,6 @@ class Lab(ABC, Generic[P]):
         return out
 
     # --------------------------------------------------------------- the plant
-    def make_plant(self) -> Plant:
-        """The simulated plant the runner steps (a :class:`reglab.plant.MujocoPlant` of ``self.model``)."""
-        return MujocoPlant(self.mujoco_model(), self.output_map(), ctrl_index=self.input_order())
-
     def input_order(self) -> np.ndarray | None:
         """Each input's actuator index in ``ctrl`` (None when the inputs are the actuators in order)."""
         m = self.mujoco_model()

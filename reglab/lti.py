@@ -11,11 +11,11 @@ An :class:`LtiLab` is a :class:`reglab.Lab` whose ``model`` is None and whose pl
 the same command line runs it (``reglab run``, ``reglab linearize``, ``--json``), and
 :func:`reglab.env.make_environment` gives it as a dm_env environment.
 
-The plant is stepped *exactly*: the controller's input is held between samples (zero-order hold),
-and over a hold of ``k`` physics steps the state moves by ``x <- Phi x + Gamma u``, the plant's
-zero-order-hold discretization over ``k dt`` (``control.c2d``): the exact solution of the ODE for a
-constant input.  There is no integration error to tune away; the physics step ``timestep`` (class
-attribute, 10 us) only sets the grid a controller's sample time must fall on.
+The plant is stepped *exactly* (:class:`reglab.simulation.plants.LtiPlants`): the controller's input is
+held between samples (zero-order hold), and over a hold of ``k`` physics steps the state moves by
+``x <- Phi x + Gamma u``, the plant's zero-order-hold discretization over ``k dt`` (``control.c2d``): the
+exact solution of the ODE for a constant input.  There is no integration error to tune away; the physics
+step ``timestep`` (class attribute, 10 us) only sets the grid a controller's sample time must fall on.
 """
 
 from __future__ import annotations
@@ -36,102 +36,12 @@ from reglab.checks import sample_time
 from reglab.errors import ReglabError
 from reglab.lab import Lab
 from reglab.parameters import Parameters
-from reglab.plant import OutputMap, PlantError
 from reglab.ports import InputPort, OutputPort, StatePort
+from reglab.simulation.plants import OutputMap
 
-__all__ = ["LtiLab", "LtiOperatingPoint", "LtiPlant"]
+__all__ = ["LtiLab", "LtiOperatingPoint"]
 
 P = TypeVar("P", bound=Parameters)
-
-
-class LtiPlant:
-    """A continuous LTI plant under the :class:`reglab.plant.Plant` protocol.
-
-    A :class:`reglab.Disturbance` names an *input* of the plant (its ``joint`` field) and adds its
-    value to that input (a load disturbance).
-
-    Parameters
-    ----------
-    system : control.StateSpace
-        Continuous and strictly proper (``D = 0``): the output is read before the controller picks
-        the input of the same sample, so a direct term would make the loop algebraic.
-    timestep : float
-        The physics step in s; ``advance`` takes whole multiples of it.
-    input_names : sequence of str, optional
-        Names a disturbance may use (the system's input labels by default).
-    input_limits : (low, high), optional
-        The inputs' range: the plant applies ``u`` clipped to it (an actuator's saturation).
-    """
-
-    def __init__(
-        self,
-        system: control.StateSpace,
-        timestep: float,
-        input_names: Sequence[str] | None = None,
-        input_limits: tuple[np.ndarray, np.ndarray] | None = None,
-    ):
-        if not isinstance(system, control.StateSpace) or system.isdtime():
-            raise ReglabError("an LTI plant must be a continuous control.StateSpace")
-        if np.any(np.asarray(system.D) != 0):
-            raise ReglabError(
-                "an LTI plant must be strictly proper (D = 0): its output is read before the controller "
-                "chooses the input of the same sample"
-            )
-        self.system = system
-        self.C = np.asarray(system.C, dtype=float)
-        self.state_size, self.nu = system.nstates, system.ninputs
-        self.timestep = float(timestep)
-        self.input_names = list(input_names if input_names is not None else system.input_labels)
-        if input_limits is None:
-            input_limits = (np.full(self.nu, -np.inf), np.full(self.nu, np.inf))
-        self.low, self.high = (np.asarray(v, dtype=float) for v in input_limits)
-        self._phi: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self.x = np.zeros(self.state_size)
-        self.disturbance = np.zeros(self.nu)
-        self.time = 0.0
-
-    def _step_matrices(self, nstep: int) -> tuple[np.ndarray, np.ndarray]:
-        if nstep not in self._phi:
-            sampled = control.c2d(self.system, nstep * self.timestep, method="zoh")
-            self._phi[nstep] = np.asarray(sampled.A, dtype=float), np.asarray(sampled.B, dtype=float)
-        return self._phi[nstep]
-
-    def reset(self, state: np.ndarray, control: np.ndarray | None = None) -> None:
-        """Start at ``state`` (the input before the first sample does not matter to an LTI plant)."""
-        state = np.asarray(state, dtype=float).ravel()
-        if state.shape != (self.state_size,):
-            raise ReglabError(f"the LTI plant has {self.state_size} states; got an initial state of {state.size}")
-        self.x = state.copy()
-        self.disturbance[:] = 0.0
-        self.time = 0.0
-
-    def read_state(self, out: np.ndarray) -> None:
-        out[:] = self.x
-
-    def output(self) -> np.ndarray:
-        """The noise-free output ``C x``."""
-        return self.C @ self.x
-
-    def read_outputs(self, out: np.ndarray, noise: np.ndarray, state: np.ndarray | None = None) -> None:
-        np.add(self.C @ self.x, noise, out=out)
-
-    def disturbance_channel(self, name: str) -> int:
-        if name not in self.input_names:
-            raise ReglabError(
-                f"unknown input {name!r} for a disturbance; this LTI plant's inputs are {', '.join(self.input_names)}"
-            )
-        return self.input_names.index(name)
-
-    def set_disturbance(self, channel: int, value: float) -> None:
-        self.disturbance[channel] = value
-
-    def advance(self, u: np.ndarray, nstep: int, t_end: float) -> None:
-        phi, gamma = self._step_matrices(nstep)
-        applied = np.clip(np.asarray(u, dtype=float), self.low, self.high)
-        self.x = phi @ self.x + gamma @ (applied + self.disturbance)
-        self.time = float(t_end)
-        if not math.isfinite(self.x @ self.x):
-            raise PlantError("the LTI plant's state is no longer finite (NaN or Inf)")
 
 
 @dataclass(frozen=True)
@@ -177,6 +87,11 @@ class LtiLab(Lab[P]):
         system = self.make_system()
         if not isinstance(system, control.StateSpace) or system.isdtime():
             raise RuntimeError(f"lab {self.name}: make_system must return a continuous control.StateSpace")
+        if np.any(np.asarray(system.D) != 0):
+            raise RuntimeError(
+                f"lab {self.name}: make_system must return a strictly proper plant (D = 0): its output is read "
+                "before the controller chooses the input of the same sample"
+            )
         self.system = system
         return None
 
@@ -192,7 +107,7 @@ class LtiLab(Lab[P]):
         return [InputPort(n, "") for n in self.system.input_labels]
 
     def make_outputs(self) -> Sequence[OutputPort]:
-        # ``sensor`` names the plant's output row (there is no MuJoCo sensor: LtiPlant reads C x).
+        # ``sensor`` names the plant's output row (there is no MuJoCo sensor: the plant reads C x).
         width = float(getattr(self.params, "noise_width", 0.0))
         return [OutputPort(n, "", sensor=n, noise_width=width) for n in self.system.output_labels]
 
@@ -224,14 +139,14 @@ class LtiLab(Lab[P]):
         return float(period)
 
     # ------------------------------------------------------------------ plant
-    def make_plant(self) -> LtiPlant:
-        return LtiPlant(self.system, self.plant_timestep(), self.inputs.names, self.input_limits)
-
     def plant_timestep(self) -> float:
         return float(self.timestep)
 
     def output_map(self) -> OutputMap:
-        raise ReglabError(f"lab {self.name} is a python-control LTI model: its outputs are C x, not MuJoCo sensors")
+        """Every output is its row of ``C x`` (the plants' sensors), in order."""
+        rows = np.arange(len(self.outputs), dtype=int)
+        empty = np.zeros(0, dtype=int)
+        return OutputMap(len(self.outputs), rows, rows, empty, empty, empty)
 
     def _check_definition(self) -> None:
         if len(self.states) != self.system.nstates or len(self.inputs) != self.system.ninputs:

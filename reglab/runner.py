@@ -21,23 +21,19 @@ import copy
 import dataclasses
 import math
 import os
-import sys
-import time as _time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from reglab.checks import number
 from reglab.checks import seed as check_seed
 from reglab.connection import Connection, connect, design_report, make_controller
 from reglab.controllers.base import as_jsonable
-from reglab.errors import ControllerError, DivergenceError, ReglabError, code_location
+from reglab.errors import ReglabError
 from reglab.lab import Lab
-from reglab.plant import Plant, PlantError
 from reglab.scenario import Episode, Scenario
+from reglab.simulation.loop import FLUSH_EVERY
 from reglab.spec import SpecRow, json_number
 from reglab.threads import with_one_blas_thread
 from reglab.trajectory import Trajectory
@@ -46,9 +42,6 @@ if TYPE_CHECKING:
     from reglab.recording import Recorder
 
 __all__ = ["FLUSH_EVERY", "RunResult", "check_duration", "layout", "run", "simulate", "true_plant"]
-
-#: Rows per block sent to the recording (and flushed); a multiple of the 64-row check interval.
-FLUSH_EVERY = 16_384
 
 
 def check_duration(lab: Lab, duration: Any, sample_time: float | None = None) -> float:
@@ -102,305 +95,6 @@ def layout(lab: Lab, connection: Connection) -> dict[str, tuple[list[str], list[
     return out
 
 
-class _Progress:
-    """A line on stderr about once a second, for runs that take longer than a second."""
-
-    def __init__(self, label: str, duration: float, enabled: bool):
-        self.label, self.duration, self.enabled = label, duration, enabled
-        self.last = _time.perf_counter()
-
-    def update(self, t: float) -> None:
-        now = _time.perf_counter()
-        if self.enabled and now - self.last >= 1.0:
-            self.last = now
-            print(
-                f"reglab: {self.label}: t = {t:.2f} / {self.duration:.2f} s ({100 * t / self.duration:.0f} %)",
-                file=sys.stderr,
-                flush=True,
-            )
-
-
-class _ClosedLoop:
-    """One run's loop: the plant, the connected controller, the trajectory's buffers, and how a run fails."""
-
-    def __init__(
-        self,
-        lab: Lab,
-        connection: Connection,
-        episode: Episode,
-        recorder: Recorder | None,
-        progress: bool,
-        flush_every: int,
-        plant: Plant | None = None,
-        trajectory: Trajectory | None = None,
-    ):
-        self.lab, self.connection, self.episode = lab, connection, episode
-        self.recorder, self.flush_every = recorder, flush_every
-        self.name = connection.name
-        n = episode.n_samples
-        if trajectory is None:
-            trajectory = Trajectory.allocate(n, episode.sample_time, layout(lab, connection))
-        self.traj = trajectory
-        self.X, self.U, self.Y = self.traj.values("state"), self.traj.values("input"), self.traj.values("output")
-        self.R = self.traj.values("reference")
-        self.R[:] = episode.references()
-        groups = self.traj.groups
-        self.E = self.traj.values("estimate") if "estimate" in groups else None
-        self.S = self.traj.values("signal") if "signal" in groups else None
-        self.D = self.traj.values("derived") if "derived" in groups else None
-        self.derived: Callable[[Trajectory, int, int], np.ndarray] | None = lab.derived_computation(episode)
-        self.low = np.array([s.low for s in lab.states])
-        self.high = np.array([s.high for s in lab.states])
-        self.input_low, self.input_high = lab.input_limits
-        self.plant = lab.make_plant() if plant is None else plant
-        self.events = episode.disturbance_schedule(self.plant)
-        self.progress = _Progress(f"{lab.name}/{episode.scenario.name}", episode.duration, progress)
-        self.flushed = self.checked = 0
-        self.held: np.ndarray | None = None  # the inputs a controller naming a subset does not write
-
-    # ------------------------------------------------------------------ failing
-    def finish_rows(self, start: int, stop: int) -> None:
-        """Rows ``start:stop`` are final: clip the inputs to what the actuators applied, derive, record."""
-        np.clip(self.U[start:stop], self.input_low, self.input_high, out=self.U[start:stop])
-        if self.D is not None and self.derived is not None and stop > start:
-            self.D[start:stop] = self.derived(self.traj, start, stop)
-        if self.recorder is not None:
-            self.recorder.append(self.traj, start, stop)
-
-    def check_states(self, stop: int) -> None:
-        """States against their valid ranges, in blocks (a per-sample check costs as much as the physics).
-
-        Any error first checks the rows before it, so the earliest problem is the one reported.
-        """
-        if stop <= self.checked:
-            return
-        X = self.X[self.checked : stop]
-        inside = (X >= self.low) & (X <= self.high)
-        if not inside.all():
-            row, j = (int(v) for v in np.argwhere(~inside)[0])
-            row += self.checked
-            s = self.lab.states[j]
-            t = float(self.traj.time[row])
-            self.fail(
-                DivergenceError,
-                f"the run diverged at t = {t:.6g} s: state {s.name} = {self.X[row, j]:.6g} {s.unit} is outside its "
-                f"valid range {s.range}",
-                row,
-                check=False,
-                time=t,
-                signal=f"state.{s.name}",
-            )
-        self.checked = stop
-
-    def fail(self, error: type[ReglabError], message: str, row: int, *, check: bool = True, **extra: Any) -> NoReturn:
-        """Stop the run at ``row``: finish and record the rows before it, close the recording, raise."""
-        if check:
-            self.check_states(row)
-        self.finish_rows(self.flushed, row)
-        partial = self.traj.truncated(row)
-        if self.recorder is not None:
-            self.recorder.close()
-        if error is DivergenceError:
-            raise DivergenceError(message, partial, extra["time"], extra["signal"])
-        raise ControllerError(message, partial, extra.get("time"))
-
-    def controller_failed(self, exc: BaseException, t: float, row: int, method: str = "step") -> NoReturn:
-        where = code_location(exc, type(self.connection.controller))
-        message = f"controller {self.name}.{method} raised {type(exc).__name__}: {exc} at t = {t:.6g} s{where}"
-        try:
-            self.fail(ControllerError, message, row, time=t)
-        except ControllerError as error:
-            raise error.caused_by(exc) from None
-
-    def as_inputs(self, u: Any, t: float, row: int) -> np.ndarray:
-        """What ``step`` returned, as an array of the inputs it writes; a ControllerError saying what is wrong."""
-        n = self.connection.n_returned
-        expected = "a float or an array of shape (1,)" if n == 1 else f"an array of {n} floats"
-        said = f"controller {self.name}.step returned"
-        if u is None:
-            self.fail(
-                ControllerError, f"{said} None at t = {t:.6g} s; return {expected} (does step return?)", row, time=t
-            )
-        raw = np.asarray(u) if not isinstance(u, str | bytes) else None
-        if raw is None or raw.dtype.kind not in "iuf":
-            what = type(u).__name__ if raw is None or raw.dtype.kind == "O" else f"{raw.dtype} values"
-            self.fail(ControllerError, f"{said} {what} ({u!r:.40}) at t = {t:.6g} s; return {expected}", row, time=t)
-        if raw.size != n or raw.ndim > 1:
-            ports = self.lab.inputs
-            names = getattr(self.connection.controller, "inputs", None) or ports.names
-            message = (
-                f"{said} shape {raw.shape} at t = {t:.6g} s; lab {self.lab.name} takes {n} input"
-                f"{'s' if n != 1 else ''} ({', '.join(names)}): return {expected}"
-            )
-            self.fail(ControllerError, message, row, time=t)
-        return raw.astype(float).reshape(n)
-
-    # ------------------------------------------------------------------- the loop
-    def start(self) -> None:
-        """The plant at the scenario's initial state, the controller reset."""
-        episode, controller = self.episode, self.connection.controller
-        self.plant.reset(episode.initial_state(), episode.initial_control())
-        if hasattr(controller, "reset"):
-            try:
-                controller.reset()
-            except ReglabError:
-                raise
-            except (Exception, SystemExit) as exc:
-                self.controller_failed(exc, 0.0, 0, "reset")
-
-    def prepare(self) -> None:
-        """What :meth:`control` reads every sample, looked up once."""
-        connection = self.connection
-        self._times = self.traj.time.tolist()
-        self._y_view, self._r_view = self.Y.view(), self.R.view()
-        self._y_view.flags.writeable = self._r_view.flags.writeable = False
-        self._rewrite = connection.input_index is not None or self.lab.input_offsets is not None
-        self._recorded = self.E is not None or self.S is not None
-        self._shape, self._scalar = (connection.n_returned,), connection.n_returned == 1
-        self._step = connection.controller.step
-
-    def control(self, i: int) -> np.ndarray:
-        """Sample ``i``: read the state and the outputs, step the controller, check and store its inputs."""
-        X, Y, R, plant, connection = self.X, self.Y, self.R, self.plant, self.connection
-        plant.read_state(X[i])
-        plant.read_outputs(Y[i], self.episode.noise[i], X[i])
-        t = self._times[i]
-        out_index, ref_index = connection.output_index, connection.reference_index
-        try:
-            u = self._step(
-                t,
-                self._y_view[i] if out_index is None else Y[i, out_index],
-                self._r_view[i] if ref_index is None else R[i, ref_index],
-            )
-        except (Exception, SystemExit) as exc:
-            self.controller_failed(exc, t, i)
-        # What a controller returns is checked in full only when it is not plainly its inputs.
-        if type(u) is np.ndarray and u.dtype == np.float64 and u.shape == self._shape:
-            pass
-        elif self._scalar and type(u) is float:
-            u = np.array((u,))
-        else:
-            u = self.as_inputs(u, t, i)
-        if not np.isfinite(u).all():  # not u @ u: a huge finite value (1e200) would overflow it
-            self.non_finite(u, t, i)
-        if self._rewrite:
-            u = self.lab_inputs(u)
-        self.U[i] = u
-        if self._recorded:
-            self.record_controller(i, t)
-        return u
-
-    def run(self) -> Trajectory:
-        """Sample, control, hold, step: ``n_samples`` times; the trajectory (or a DivergenceError, ControllerError)."""
-        self.start()
-        self.prepare()
-        plant, control, events = self.plant, self.control, self.events
-        n, k, times = self.episode.n_samples, self.connection.nstep, self._times
-        i = 0
-        try:
-            for i in range(n):
-                u = control(i)
-                if i == n - 1:
-                    break
-                for channel, value in events.get(i, ()):
-                    plant.set_disturbance(channel, value)
-                try:
-                    plant.advance(u, k, times[i + 1])
-                except PlantError as exc:
-                    self.physics_failed(exc, i)
-                if i & 63 == 63:
-                    self.every_64(i + 1)
-        except KeyboardInterrupt:  # Ctrl-C, or SIGTERM from the command line: keep what was simulated
-            self.interrupted(i)
-        self.check_states(n)
-        self.finish_rows(self.flushed, n)
-        return self.traj
-
-    def interrupted(self, row: int) -> NoReturn:
-        """Stopped from outside at ``row``: the rows before it finished and recorded, the recording closed."""
-        self.finish_rows(self.flushed, row)
-        if self.recorder is not None:
-            self.recorder.close()
-        raise KeyboardInterrupt
-
-    def lab_inputs(self, u: np.ndarray) -> np.ndarray:
-        """The lab's whole input vector from what the controller wrote: named inputs placed, offsets added."""
-        index = self.connection.input_index
-        if index is not None:
-            if self.held is None:
-                self.held = self.episode.initial_control()
-            self.held[index] = u
-            u = self.held.copy()
-        offsets = self.lab.input_offsets
-        return u if offsets is None else u + offsets
-
-    def non_finite(self, u: np.ndarray, t: float, row: int) -> NoReturn:
-        bad = int(np.flatnonzero(~np.isfinite(u))[0])
-        index = self.connection.input_index
-        port = self.lab.inputs[bad if index is None else int(index[bad])]
-        message = f"controller {self.name}.step returned a non-finite value for input {port.name} at t = {t:.6g} s"
-        self.fail(ControllerError, message, row, time=t)
-
-    def physics_failed(self, exc: PlantError, i: int) -> NoReturn:
-        times = self.traj.time
-        hint = ""
-        if "timestep" in self.lab.parameter_type.declaration():
-            # In-range parameters can still make the plant too stiff for the physics step.
-            step = self.lab.params.as_dict()["timestep"]
-            hint = f" (if the plant is stiff with these parameters, try a smaller --set timestep, now {step:g} s)"
-        self.fail(
-            DivergenceError,
-            f"the run diverged between t = {times[i]:.6g} s and {times[i + 1]:.6g} s: {exc}{hint}",
-            i + 1,
-            time=float(times[i + 1]),
-            signal="physics",
-        )
-
-    def every_64(self, rows: int) -> None:
-        """Every 64 samples: check the states, show progress, send a full block to the recording."""
-        self.check_states(rows)
-        if rows & 1023 == 0:
-            self.progress.update(float(self.traj.time[rows - 1]))
-        if self.recorder is not None and rows - self.flushed >= self.flush_every:
-            self.finish_rows(self.flushed, rows)
-            self.flushed = rows
-
-    def record_controller(self, i: int, t: float) -> None:
-        """The controller's state estimate and signals of sample ``i``, each checked for its size."""
-        controller = self.connection.controller
-        for what, buffer, read in (
-            ("state_estimate", self.E, lambda: controller.state_estimate),
-            ("signals()", self.S, lambda: controller.signals()),
-        ):
-            if buffer is None:
-                continue
-            try:
-                raw = read()
-            except ReglabError:
-                raise
-            except (Exception, SystemExit) as exc:  # an attribute or a method of the student's: their error
-                self.controller_failed(exc, t, i, what.rstrip("()"))
-            try:
-                values: np.ndarray | None = np.asarray(raw, dtype=float)
-            except (TypeError, ValueError):
-                values = None  # not numbers: said below, with what is expected
-            size = buffer.shape[1]
-            if values is None or values.shape != (size,):
-                got = "values that are not numbers" if values is None else f"shape {values.shape}"
-                needs = (
-                    f"{size} entries, one per state ({', '.join(self.lab.states.names)})"
-                    if what == "state_estimate"
-                    else f"{size} values, one per signal_names entry"
-                )
-                self.fail(
-                    ControllerError,
-                    f"controller {self.name} reported a {what} of {got} at t = {t:.6g} s; it needs {needs}",
-                    i,
-                    time=t,
-                )
-            buffer[i] = values
-
-
 def simulate(
     lab: Lab,
     scenario: Scenario,
@@ -420,7 +114,19 @@ def simulate(
     evaluates the spec.
     """
     connection, episode = _connected(lab, controller, scenario, check_seed(seed), duration, own=False)
-    return _ClosedLoop(lab, connection, episode, recorder, progress, flush_every).run()
+    setup = RunSetup(lab, lab, scenario, controller, connection, episode, {})
+    return _simulate(setup, recorder, progress, flush_every)
+
+
+def _simulate(setup: RunSetup, recorder: Recorder | None, progress: bool, flush_every: int) -> Trajectory:
+    """One run through the closed loop (the engine with one member): its trajectory, or its error raised."""
+    from reglab.engine import simulate_setups
+
+    (member,) = simulate_setups([setup], recorders=[recorder], progress=progress, flush_every=flush_every)
+    if member.error is not None:
+        raise member.error
+    assert member.trajectory is not None
+    return member.trajectory
 
 
 @dataclass
@@ -702,7 +408,7 @@ def run(
 
         recorder = Recorder(out, lab_obj, scen, layout(lab_obj, connection), seed=seed, viewer=viewer)
     try:
-        traj = _ClosedLoop(lab_obj, connection, episode, recorder, progress, FLUSH_EVERY).run()
+        traj = _simulate(setup, recorder, progress, FLUSH_EVERY)
         metrics, rows = setup.judge(traj)
         if recorder is not None:
             recorder.finish(traj, rows, episode)

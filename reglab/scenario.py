@@ -12,7 +12,7 @@ An :class:`Episode` is one run of a scenario (Drake's ``Context``, dm_control's 
 and the noise it draws, the control samples, the disturbance schedule, and what the run found (its
 ``report``).  Nothing of a run is kept on the lab or the scenario, so one lab can run many scenarios
 and seeds, in any order, with the same results.  The runner and the dm_env environments
-(:mod:`reglab.env`) both use it, so they share the noise, disturbance and truncation code.
+(:mod:`reglab.env`) both use it, so they share the noise and truncation code.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ from reglab.spec import Line, Metric, Spec
 
 if TYPE_CHECKING:
     from reglab.lab import Lab
-    from reglab.plant import Plant
     from reglab.trajectory import Trajectory
 
 __all__ = ["Disturbance", "Episode", "OpenLoopScenario", "Reference", "Scenario"]
@@ -177,16 +176,3 @@ class Episode:
     def initial_control(self) -> np.ndarray:
         """The input before the first sample (it also fills the delay buffers of delayed actuators)."""
         return self.lab.initial_control(self.scenario)
-
-    def disturbance_schedule(self, plant: Plant) -> dict[int, list[tuple[int, float]]]:
-        """Sample index -> ``(channel, value)`` pairs to set before the step that starts at that sample."""
-        events: dict[int, list[tuple[int, float]]] = {}
-        ts = self.sample_time
-        for dist in self.scenario.disturbances:
-            channel = plant.disturbance_channel(dist.joint)
-            for when, value in ((dist.start, dist.value), (dist.stop, 0.0)):
-                if math.isfinite(when):
-                    i = math.ceil(when / ts - 1e-9)
-                    if i < self.n_samples:
-                        events.setdefault(i, []).append((channel, value))
-        return events

@@ -189,12 +189,12 @@ def test_bad_arguments_are_refused_by_name(kwargs, words):
     ],
 )
 def test_the_labs_own_controllers_step_as_one_batch_and_stay_bit_for_bit(lab, scenario, monkeypatch):
-    # The vectorized tick (the controllers' step_batch) runs these members, not a loop over them.
-    import reglab.engine as engine
+    # One law (the controllers' step_batch) steps these members, not a loop over them.
+    from reglab.simulation.loop import OneLaw
 
     used = []
-    original = engine._vectorized
-    monkeypatch.setattr(engine, "_vectorized", lambda *a: used.append(a) or original(*a))
+    original = OneLaw.reset
+    monkeypatch.setattr(OneLaw, "reset", lambda *a: used.append(a) or original(*a))
     told, values = TOLD[lab]
     members = [Member(seed=7), Member(overrides={told: values[0]}, seed=8), Member(overrides={told: values[1]}, seed=9)]
     results = run_members(lab, members, scenario=scenario, keep_trajectories=True)

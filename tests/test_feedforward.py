@@ -1,6 +1,6 @@
 """Lab 2, feedforward from the reference (thesis 3.3): realizations, figs 3.4-3.5, the naive way, CLI, dm_env.
 
-Every number is checked two ways: the lab (runner + LtiPlant + the sampled
+Every number is checked two ways: the lab (runner + LtiPlants + the sampled
 controller) against python-control (continuous transfer functions, and the
 same sampled-data loop assembled from ``control.c2d`` blocks).
 """
@@ -21,7 +21,7 @@ from rerun.chunk import RrdReader
 
 import reglab
 from reglab.env import make_environment
-from reglab.lti import LtiPlant
+from reglab.simulation.plants import LtiPlants
 
 s = control.tf("s")
 G = (10 * s + 20) / (s**3 + 5 * s**2 + 14 * s + 24)  # the thesis's Lab 2, typed in (not from the lab)
@@ -68,7 +68,7 @@ def test_observable_canonical_form_refuses_what_has_no_realization():
     with pytest.raises(ReglabError, match="degree >= 1"):
         observable_canonical_form([1], [2])
     with pytest.raises(ReglabError, match="strictly proper"):
-        LtiPlant(control.ss([[-1]], [[1]], [[1]], [[1]]), 1e-3)
+        LtiPlants([control.ss([[-1]], [[1]], [[1]], [[1]])], 1e-3, ["u"], (np.full(1, -1.0), np.full(1, 1.0)))
 
 
 # -------------------------------------------------------------- figs 3.4 and 3.5
@@ -268,11 +268,11 @@ def test_the_lti_lab_is_a_dm_env_environment(runs):
         timestep = env.step(policy.step(t, timestep.observation["y"], r))
         ys.append(timestep.observation["y"][0])
         rewards.append(timestep.reward)
-        t = env.plant.time
+        t = len(rewards) * lab.control_period
     assert len(rewards) == round(scenario.duration / lab.control_period)
     # The same closed loop as the runner's, sample for sample (no noise in this lab by default).
     assert np.allclose(ys, runs["feedforward"].trajectory["output.y"], rtol=0, atol=1e-12)
-    assert max(rewards) <= 0 and math.isclose(env.plant.output()[0], 1.0, abs_tol=1e-4)
+    assert max(rewards) <= 0 and math.isclose(env.plant.sensors[0, 0], 1.0, abs_tol=1e-4)
     assert env.step([0.0]).first()  # after the last step, the next call starts a new episode
 
 

@@ -320,15 +320,13 @@ def test_frictionless_open_loop_conserves_energy_momentum_and_the_available_ener
     # Input off: E and H are conserved, so E_available is too -- a guard that waited for it
     # to fall below lowerElevel (as the thesis's does) would wait forever on this model.
     lab = lab_for("thesis")
-    plant = lab.make_plant()
-    plant.reset(np.array([0.3, 2.0, 1.5, 0.0]), np.zeros(1))
-    x = np.empty(4)
+    d = mujoco.MjData(lab.model)
+    d.qpos[:], d.qvel[:] = [0.3, 2.0], [1.5, 0.0]
     rows = []
     for i in range(5000):
-        plant.advance(np.zeros(1), 1, (i + 1) * 1e-3)
+        mujoco.mj_step(lab.model, d)
         if i % 100 == 0:
-            plant.read_state(x)
-            rows.append(lab.energies(x[:2], x[2:4]))
+            rows.append(lab.energies(d.qpos.copy(), d.qvel.copy()))
     rows = np.array(rows)
     # RK4 at 1 ms over 5 s: drift about 1e-10 (measured 9e-11).
     for column in (4, 5, 6):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 import scipy.integrate
@@ -70,16 +71,14 @@ def test_open_loop_mujoco_matches_the_analytic_ode(params):
     # J theta'' = (H/2) m g sin(theta) + U, from 0.5 rad off hanging, with a constant torque.
     lab = reglab.load_lab("pendulum", params)
     p = lab.params
-    plant = lab.make_plant()
-    plant.reset(np.array([np.pi - 0.5, 0.0]), np.array([0.0]))
+    d = mujoco.MjData(lab.model)
+    d.qpos[0], d.ctrl[0] = np.pi - 0.5, 0.3
     U, steps = 0.3, 5000
     times, thetas = [], []
-    x = np.empty(2)
-    for i in range(steps):
-        plant.advance(np.array([U]), 1, (i + 1) * lab.model.opt.timestep)
-        plant.read_state(x)
-        times.append(plant.data.time)
-        thetas.append(x[0])
+    for _ in range(steps):
+        mujoco.mj_step(lab.model, d)
+        times.append(d.time)
+        thetas.append(float(d.qpos[0]))
 
     def rhs(_, s):
         return [s[1], (p.H / 2 * p.m * p.g * np.sin(s[0]) + U) / p.J]

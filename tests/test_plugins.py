@@ -20,6 +20,7 @@ from reglab.labs.tanks import TanksLab, tank_dynamics
 import reglab
 import reglab.plugins
 from reglab.lab import compiler_message
+from reglab.simulation.plants import MujocoSingle
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -115,11 +116,14 @@ def test_delay_is_honoured(integrator):
     plain_model.opt.integrator = delayed.opt.integrator
     runs = []
     for model in (plain_model, delayed):
-        plant = reglab.plant.MujocoPlant(model, lab.output_map())
-        plant.reset(lab.x0, lab.u0)
+        # reglab's plant: its reset fills the delay buffers with the control it starts under.
+        plant = MujocoSingle(model, lab.output_map())
+        plant.reset(0, lab.x0, lab.u0)
+        X, U = np.zeros((1, 101, 4)), np.tile([3.0, 0.5], (1, 101, 1))
+        _, advance = plant.bind(X, U, [0.1 * k for k in range(101)], 1)
         levels = []
         for k in range(100):
-            plant.advance(np.array([3.0, 0.5]), 1, (k + 1) * 0.1)
+            assert not advance(k, slice(None))
             levels.append(plant.data.act.copy())
         runs.append(np.array(levels))
     plain, late = runs

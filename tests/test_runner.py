@@ -272,36 +272,49 @@ def test_a_design_that_is_not_a_mapping_is_named():
         reglab.run("pendulum", controller=Odd(), duration=0.1)
 
 
-@pytest.mark.parametrize(("lab_name", "stage"), [("tanks", "VEL"), ("pendulum", "VEL"), ("dc_motor", "ACC")])
-def test_after_a_step_the_plant_computes_what_its_sensors_need_and_the_trajectory_is_mj_forwards(lab_name, stage):
-    # The dc_motor's torque sensor needs forces (mj_forward); the others read positions and velocities.
+@pytest.mark.parametrize(
+    ("lab_name", "stage"), [("tanks", "NONE"), ("pendulum", "NONE"), ("dc_motor", "NONE"), ("fivebar", "VEL")]
+)
+def test_each_sample_is_raw_mujocos_state_and_sensors_at_that_instant(lab_name, stage):
+    # A run's states and outputs against raw MuJoCo under the same inputs, with mj_forward after every step
+    # (as reglab 0.1 did): the outputs are the sensors current at the sample, plus the run's noise.  A
+    # jointpos or jointvel sensor is read from the state it copies, so a plant whose outputs are all such
+    # (or states) computes nothing after a step; the five-bar's tip sensors need positions (mj_step1).
     import mujoco
 
-    from reglab.plant import after_step_stage
+    from reglab.engine import output_map
     from reglab.registry import load_lab
+    from reglab.simulation.plants import output_stage
 
     lab = load_lab(lab_name)
     m = lab.mujoco_model()
-    assert after_step_stage(m) == getattr(mujoco.mjtStage, f"mjSTAGE_{stage}")
-    plant = lab.make_plant()
-    scenario = lab.scenario(None)
+    assert output_stage(m, output_map(lab)) == getattr(mujoco.mjtStage, f"mjSTAGE_{stage}")
+
+    class Random:
+        def __init__(self, lab):
+            self.rng = np.random.default_rng(3)
+            self.low, self.high = lab.input_limits
+
+        def step(self, t, y, r):
+            return self.rng.uniform(np.maximum(self.low, -5.0), np.minimum(self.high, 5.0))
+
+    result = reglab.run(lab_name, controller=Random, duration=40 * lab.control_period, seed=4)
+    traj, scenario = result.trajectory, lab.scenario(None)
     start, u0 = lab.initial_state(scenario), lab.initial_control(scenario)
-    plant.reset(start, u0)
-    # The reference: raw MuJoCo with mj_forward after every step, as reglab 0.1 did.
     d = mujoco.MjData(m)
     nq, nv = m.nq, m.nv
     d.qpos[:], d.qvel[:], d.act[:] = start[:nq], start[nq : nq + nv], start[nq + nv :]
     d.ctrl[:] = u0
     mujoco.mj_forward(m, d)
-    rng = np.random.default_rng(3)
-    low, high = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
-    state = np.empty(plant.state_size)
-    for i in range(40):
-        u = rng.uniform(low, high)
-        plant.advance(u, 2, float(d.time) + 2 * m.opt.timestep)
-        d.ctrl[:] = u
-        mujoco.mj_step(m, d, 2)
+    noise = lab.measurement_noise(np.random.default_rng(4), len(traj))
+    k = round(lab.control_period / m.opt.timestep)
+    outputs = lab.output_map()
+    for i in range(len(traj)):
+        assert np.array_equal(traj.values("state")[i], np.concatenate([d.qpos, d.qvel, d.act])), i
+        y = np.empty(len(lab.outputs))
+        y[outputs.sensor_rows] = d.sensordata[outputs.sensor_index]
+        y[outputs.state_rows] = traj.values("state")[i][outputs.state_index]
+        assert np.array_equal(traj.values("output")[i], y + noise[i]), i
+        d.ctrl[:] = traj.values("input")[i]
+        mujoco.mj_step(m, d, k)
         mujoco.mj_forward(m, d)
-        plant.read_state(state)
-        assert np.array_equal(state, np.concatenate([d.qpos, d.qvel, d.act])), i
-        assert np.array_equal(plant.sensordata, d.sensordata), i  # current, not one substep late

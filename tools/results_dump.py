@@ -241,12 +241,12 @@ def dump(quick: bool) -> dict[str, Any]:
                 out[f"controller/{lab}/{scenario}/{controller}"] = attempt(
                     _run, lab, scenario, controller=controller, seed=5
                 )
-        out[f"environment/{lab}"] = attempt(_environment, lab, 10 if quick else 50)
+        out[f"environment/{lab}"] = attempt(_environment, lab, 50)
     for lab in names:
         for task in reglab.load_lab(lab).scenarios:
             if task == "linear-vs-nonlinear" and quick:
                 continue
-            out[f"check/{lab}/{task}"] = attempt(_check, lab, None, task=task, variations=3 if quick else 5, seed=7)
+            out[f"check/{lab}/{task}"] = attempt(_check, lab, None, task=task, variations=5, seed=7)
             print(f"check/{lab}/{task}", file=sys.stderr, flush=True)
     # The exercises: each template and worked solution under check.
     for sheet in sorted(p for p in (ROOT / "exercises").iterdir() if p.is_dir()):
@@ -290,10 +290,11 @@ def load(path: Path) -> dict[str, Any]:
     return json.loads(data)
 
 
-def compare(old_path: Path, new_path: Path) -> int:
+def compare(old_path: Path, new_path: Path, common: bool = False) -> int:
     old, new = load(old_path), load(new_path)
     differ = 0
-    for key in sorted(set(old) | set(new)):
+    keys = set(old) & set(new) if common else set(old) | set(new)
+    for key in sorted(keys):
         if key not in new:
             print(f"only in {old_path.name}: {key}")
             differ += 1
@@ -318,9 +319,10 @@ def main() -> int:
     parser.add_argument("out", nargs="?", type=Path, help="where the dump goes (JSON)")
     parser.add_argument("--compare", nargs=2, type=Path, metavar=("OLD", "NEW"))
     parser.add_argument("--quick", action="store_true", help="one seed, fewer variations (a smoke test)")
+    parser.add_argument("--common", action="store_true", help="with --compare: only the entries both dumps have")
     args = parser.parse_args()
     if args.compare:
-        return compare(*args.compare)
+        return compare(*args.compare, common=args.common)
     if args.out is None:
         parser.error("give OUT.json, or --compare OLD NEW")
     data = dump(args.quick)
