@@ -37,10 +37,30 @@ Optional members the runner records when present:
   ``step``; give it a value in ``__init__`` or ``reset`` (a controller whose ``state_estimate`` is
   missing or None when the run starts records no estimates);
 * ``design``: a dict of every gain and the weights that produced it (printed by ``reglab run --json``).
+
+Many members at once (optional)
+-------------------------------
+A sweep or a check runs hundreds of members of one lab in lock-step.  A student's controller runs there
+as one object per member, each stepped with ``step``.  A controller may instead offer to step every
+member at once, over a leading *member* axis::
+
+    @classmethod
+    def stack(cls, members):                 # the members' controllers (each just made): one object, or None
+        ...
+    def step_batch(self, t, Y, R):           # Y (members, outputs), R (members, references) -> (members, inputs)
+        ...
+    def signals_batch(self):                 # (members, signals), when it declares signal_names
+        ...
+    state_estimates                          # (members, states), or None
+
+reglab's own controllers are written that way, once: :class:`MemberLaw` is their base, and one
+controller is the stack of one member (``step`` is ``step_batch`` on a single row), so the law a student
+reads in ``controllers/pid.py`` is the one every member of a sweep runs.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Protocol, Self, runtime_checkable
@@ -53,7 +73,7 @@ if TYPE_CHECKING:
     from reglab.lab import Lab
     from reglab.scenario import Scenario
 
-__all__ = ["Controller", "ControllerBase", "as_jsonable"]
+__all__ = ["Controller", "ControllerBase", "MemberLaw", "as_jsonable"]
 
 
 @runtime_checkable
@@ -105,6 +125,71 @@ class ControllerBase:
             f"{cls.__name__} has no defaults for lab {lab.name}'s scenario {scenario.name} (the lab's own "
             f"controller is {', '.join(found)}); construct it yourself in a controller file"
         )
+
+
+class MemberLaw(ControllerBase):
+    """Base of a control law written over a leading member axis (see the module docstring).
+
+    Its state and settings are arrays whose first axis is the member (one controller: one member).  A
+    subclass implements :meth:`step_batch` (and :meth:`signals_batch` when it has signals), names in
+    ``member_arrays`` its attributes with a member axis, and may override :meth:`stackable` (whether
+    another member can share its object) and :meth:`stack` (for laws made of laws).
+    """
+
+    #: The attributes that hold one row per member (stacked by :meth:`stack`).
+    member_arrays: tuple[str, ...] = ()
+    #: How many members this object steps.
+    size: int = 1
+
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Every member's inputs, (members, inputs), from ``Y`` (members, outputs) and ``R`` (members, references)."""
+        raise NotImplementedError
+
+    def signals_batch(self) -> np.ndarray:
+        """Every member's signals after the latest sample, (members, signals)."""
+        return np.zeros((self.size, 0))
+
+    #: Every member's state estimate, (members, states), or None.
+    state_estimates: np.ndarray | None = None
+
+    def step(self, t: float, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """One member's sample: :meth:`step_batch` on one row."""
+        return self.step_batch(t, np.asarray(y, dtype=float)[None, :], np.asarray(r, dtype=float)[None, :])[0]
+
+    def signals(self) -> np.ndarray:
+        return self.signals_batch()[0]
+
+    @property
+    def state_estimate(self) -> np.ndarray | None:  # type: ignore[override]
+        estimates = self.state_estimates
+        return None if estimates is None else estimates[0]
+
+    def stackable(self, other: Any) -> bool:
+        """Whether ``other`` (just made, like this one) can be a member of this object's stack."""
+        return type(other) is type(self) and other.size == 1
+
+    @classmethod
+    def stack(cls, members: Sequence[Any]) -> Any:
+        """One object stepping every member (each just made or reset), or None when they cannot share one.
+
+        A stack of one member is that member itself.
+        """
+        first = members[0]
+        if not all(first.stackable(m) for m in members):
+            return None
+        if len(members) == 1:
+            return first
+        out = copy.copy(first)
+        for name in cls.member_arrays:
+            setattr(out, name, np.concatenate([getattr(m, name) for m in members]))
+        out.size = len(members)
+        return out
+
+
+def one_member(value: np.ndarray) -> Any:
+    """A member array of one member as a plain number (for ``design``), else the array."""
+    array = np.asarray(value)
+    return array[0].item() if array.shape[:1] == (1,) and array.ndim == 1 else array
 
 
 def _parts(controller: Any) -> list[Any]:

@@ -21,17 +21,18 @@ The integral uses forward Euler (the integral of the error over a sample is
 ``h e[k]``), as in Åström & Murray, *Feedback Systems*, section 10.5.  One
 ``PID`` is one channel; ``update(r, y)`` is the core used by other
 controllers (the five-bar arm runs two of them); ``step(t, y, r)`` makes a
-single ``PID`` a controller for a SISO lab.
+single ``PID`` a controller for a SISO lab.  The law is written once, over
+the members of a sweep (arrays with one entry per member; numpy broadcasts
+every line below): one PID is one member.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
-from reglab.controllers.base import ControllerBase
+from reglab.controllers.base import MemberLaw, one_member
 
 from reglab.checks import number
 from reglab.errors import ReglabError
@@ -43,8 +44,8 @@ if TYPE_CHECKING:
 __all__ = ["PID"]
 
 
-class PID(ControllerBase):
-    """One discrete PID channel.
+class PID(MemberLaw):
+    """Discrete PID channels, one per member (one PID: one member).
 
     Parameters
     ----------
@@ -61,9 +62,29 @@ class PID(ControllerBase):
         Output limits (unit of u).
     kt : float, optional
         Anti-windup tracking gain in 1/s; see the module docstring.
+
+    Every setting and every state is an array with one entry per member (:meth:`stack` makes a PID of
+    many members from many PIDs), so the law below is one channel's PID, and also every member's at once.
     """
 
     sample_time: float
+    signal_names = ("p", "i", "d", "u_unclamped")
+    member_arrays = (
+        "kp",
+        "ki",
+        "kd",
+        "tf",
+        "b",
+        "c",
+        "u_min",
+        "u_max",
+        "kt",
+        "h",
+        "ad",
+        "bd",
+        "integral",
+        "derivative",
+    )
 
     def __init__(
         self,
@@ -79,29 +100,29 @@ class PID(ControllerBase):
         u_max: float = math.inf,
         kt: float | None = None,
     ):
-        self.kp = number(kp, "PID kp")
-        self.ki = number(ki, "PID ki", low=0.0)
-        self.kd = number(kd, "PID kd", low=0.0)
-        self.sample_time = number(sample_time, "PID sample_time", low=0.0, low_open=True, unit="s")
-        self.tf = number(tf, "PID tf", low=0.0)
-        self.b = number(b, "PID b")
-        self.c = number(c, "PID c")
-        self.u_min, self.u_max = float(u_min), float(u_max)
-        if not self.u_min < self.u_max:
+        kp, ki, kd = number(kp, "PID kp"), number(ki, "PID ki", low=0.0), number(kd, "PID kd", low=0.0)
+        h = number(sample_time, "PID sample_time", low=0.0, low_open=True, unit="s")
+        tf, b, c = number(tf, "PID tf", low=0.0), number(b, "PID b"), number(c, "PID c")
+        if not float(u_min) < float(u_max):
             raise ReglabError(f"PID u_min = {u_min} must be below u_max = {u_max}")
         if kt is None:
-            if self.ki > 0 and self.kd > 0 and self.kp > 0:
-                kt = 1.0 / math.sqrt((self.kp / self.ki) * (self.kd / self.kp))  # 1 / sqrt(Ti Td)
-            elif self.ki > 0 and self.kp > 0:
-                kt = self.ki / self.kp  # 1 / Ti
+            if ki > 0 and kd > 0 and kp > 0:
+                kt = 1.0 / math.sqrt((kp / ki) * (kd / kp))  # 1 / sqrt(Ti Td)
+            elif ki > 0 and kp > 0:
+                kt = ki / kp  # 1 / Ti
             else:
-                kt = 1.0 / self.sample_time
-        self.kt = number(kt, "PID kt", low=0.0)
-        h, tf = self.sample_time, self.tf
+                kt = 1.0 / h
+        kt = number(kt, "PID kt", low=0.0)
+        self.sample_time = h
+
+        def one(value: float) -> np.ndarray:
+            return np.array([float(value)])
+
+        self.kp, self.ki, self.kd, self.tf, self.b, self.c = one(kp), one(ki), one(kd), one(tf), one(b), one(c)
+        self.u_min, self.u_max, self.kt, self.h = one(u_min), one(u_max), one(kt), one(h)
         # Backward difference of kd s / (tf s + 1): D[k] = ad D[k-1] + bd (e_d[k] - e_d[k-1]).
-        self._ad = tf / (tf + h)
-        self._bd = self.kd / (tf + h)
-        self.signal_names = ("p", "i", "d", "u_unclamped")
+        self.ad = one(tf / (tf + h))
+        self.bd = one(kd / (tf + h))
         self.reset()
 
     @classmethod
@@ -128,102 +149,57 @@ class PID(ControllerBase):
         low, high = lab.input_limits
         return cls(**gains, sample_time=lab.control_period, u_min=float(low[0]), u_max=float(high[0]))
 
-    def reset(self, u0: float | None = None, y0: float | None = None, r0: float | None = None) -> None:
+    def reset(self, u0: Any = None, y0: Any = None, r0: Any = None) -> None:
         """Clear the state; with ``u0`` the next output is ``u0`` (bumpless), given ``y0`` and ``r0``.
 
         ``y0`` and ``r0`` (the measurement and reference at the switch) also
         seed the derivative's memory so it does not kick on the first sample.
         """
-        self.integral = 0.0
-        self.derivative = 0.0
-        self._last_ed = None if y0 is None else self.c * (0.0 if r0 is None else r0) - y0
-        self._last = (0.0, 0.0, 0.0, 0.0)
-        self._bumpless = None if u0 is None else (float(u0), y0, r0)
+        zeros = np.zeros(self.size)
+        self.integral = zeros.copy()
+        self.derivative = zeros.copy()
+        self._last_ed = None if y0 is None else self.c * (0.0 if r0 is None else np.asarray(r0, float)) - y0
+        self._last = np.zeros((self.size, 4))
+        self._bumpless = None if u0 is None else zeros + u0
 
-    def update(self, r: float, y: float) -> float:
-        """One sample: the (clamped) output for reference ``r`` and measurement ``y``."""
+    def update(self, r: Any, y: Any) -> Any:
+        """One sample: the (clamped) outputs for references ``r`` and measurements ``y``, one per member.
+
+        Numbers in, a number out, for one PID; arrays over the members otherwise.
+        """
+        single = np.ndim(r) == 0 and np.ndim(y) == 0
+        r, y = np.asarray(r, dtype=float), np.asarray(y, dtype=float)
         e = r - y
         ed = self.c * r - y
         if self._last_ed is None:
             self._last_ed = ed
-        self.derivative = self._ad * self.derivative + self._bd * (ed - self._last_ed)
+        self.derivative = self.ad * self.derivative + self.bd * (ed - self._last_ed)
         self._last_ed = ed
         p = self.kp * (self.b * r - y)
         if self._bumpless is not None:
             # Choose the integrator so this very output equals u0.
-            self.integral = self._bumpless[0] - p - self.derivative
+            self.integral = self._bumpless - p - self.derivative
             self._bumpless = None
         v = p + self.integral + self.derivative
-        u = min(max(v, self.u_min), self.u_max)
-        self._last = (p, self.integral, self.derivative, v)
-        self.integral += self.sample_time * (self.ki * e + self.kt * (u - v))
-        return u
+        u = np.minimum(np.maximum(v, self.u_min), self.u_max)
+        self._last = np.stack([p, self.integral, self.derivative, v], axis=1)
+        # Back-calculation: the integrator also sees how far the clamp cut the output.
+        self.integral = self.integral + self.h * (self.ki * e + self.kt * (u - v))
+        return float(u[0]) if single and self.size == 1 else u
 
-    def step(self, t: float, y: np.ndarray, r: np.ndarray) -> float:
-        return self.update(float(r[0]), float(y[0]))
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        return self.update(R[:, 0], Y[:, 0])[:, None]
 
-    def signals(self) -> tuple[float, float, float, float]:
-        """The P, I and D terms and the unclamped output of the latest sample."""
+    def signals_batch(self) -> np.ndarray:
+        """The P, I and D terms and the unclamped output of the latest sample, (members, 4)."""
         return self._last
 
-    @classmethod
-    def batched(cls, members: Sequence[PID]) -> BatchedPID | None:
-        """One object stepping all ``members`` (just reset, without a bumpless start) at once; else None."""
-        if any(type(m) is not cls or m._bumpless is not None or m._last_ed is not None for m in members):
-            return None
-        return BatchedPID(members)
+    def stackable(self, other: Any) -> bool:
+        # Members start together: none may be midway through a run or owe a bumpless start.
+        fresh = all(m._last_ed is None and m._bumpless is None for m in (self, other))
+        return super().stackable(other) and fresh and other.sample_time == self.sample_time
 
     @property
     def design(self) -> dict[str, Any]:
-        return {
-            "kp": self.kp,
-            "ki": self.ki,
-            "kd": self.kd,
-            "tf": self.tf,
-            "b": self.b,
-            "c": self.c,
-            "kt": self.kt,
-            "u_min": self.u_min,
-            "u_max": self.u_max,
-            "sample_time": self.sample_time,
-        }
-
-
-class BatchedPID:
-    """B :class:`PID` channels stepped together: ``step_batch(t, Y, R) -> U`` with one column each.
-
-    The same IEEE operations as :meth:`PID.update`, in the same order, on arrays of the members'
-    gains and states, so each member's output and signals are bit for bit its scalar PID's (tested).
-    Made by :meth:`PID.batched` from members that were just reset.
-    """
-
-    def __init__(self, members: Sequence[PID]):
-        def column(name: str) -> np.ndarray:
-            return np.array([float(getattr(m, name)) for m in members])
-
-        self.kp, self.ki, self.b, self.c, self.kt = (column(k) for k in ("kp", "ki", "b", "c", "kt"))
-        self.h, self.u_min, self.u_max = column("sample_time"), column("u_min"), column("u_max")
-        self._ad, self._bd = column("_ad"), column("_bd")
-        self.integral, self.derivative = column("integral"), column("derivative")
-        self._last_ed: np.ndarray | None = None
-        self._signals = np.zeros((len(members), 4))
-
-    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
-        """Every member's sample: ``Y`` (B, 1) and ``R`` (B, 1) to the outputs (B, 1)."""
-        r, y = R[:, 0], Y[:, 0]
-        e = r - y
-        ed = self.c * r - y
-        if self._last_ed is None:
-            self._last_ed = ed
-        self.derivative = self._ad * self.derivative + self._bd * (ed - self._last_ed)
-        self._last_ed = ed
-        p = self.kp * (self.b * r - y)
-        v = p + self.integral + self.derivative
-        u = np.minimum(np.maximum(v, self.u_min), self.u_max)
-        self._signals = np.stack([p, self.integral, self.derivative, v], axis=1)
-        self.integral = self.integral + self.h * (self.ki * e + self.kt * (u - v))
-        return u[:, None]
-
-    def signals_batch(self) -> np.ndarray:
-        """Every member's P, I and D terms and unclamped output, (B, 4)."""
-        return self._signals
+        names = ("kp", "ki", "kd", "tf", "b", "c", "kt", "u_min", "u_max")
+        return {**{k: one_member(getattr(self, k)) for k in names}, "sample_time": self.sample_time}

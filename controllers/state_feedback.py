@@ -32,14 +32,13 @@ from __future__ import annotations
 
 import functools
 import re
-from collections.abc import Sequence
 from typing import Any
 
 import control
 import numpy as np
 import scipy.linalg
 from reglab.analysis import LQDesign, discrete_lq, lq, sampled_cost, sampled_kalman, sampled_lq, static_prefilter, zoh
-from reglab.controllers.base import ControllerBase
+from reglab.controllers.base import MemberLaw
 
 from reglab.checks import as_matrix
 from reglab.errors import ReglabError
@@ -49,7 +48,7 @@ __all__ = ["ObserverStateFeedback"]
 _DEFAULT_LABEL = re.compile(r"^[uy]\[\d+\]$")
 
 
-class ObserverStateFeedback(ControllerBase):
+class ObserverStateFeedback(MemberLaw):
     """Discrete LQ state feedback with a static prefilter on a discrete Kalman observer.
 
     Parameters
@@ -87,6 +86,7 @@ class ObserverStateFeedback(ControllerBase):
     """
 
     sample_time: float
+    member_arrays = ("_W", "_P", "_pinv_C", "x0_rows", "y0_rows", "low", "high", "_w", "_v")
 
     def __init__(
         self,
@@ -140,9 +140,12 @@ class ObserverStateFeedback(ControllerBase):
         self.y0 = vector(y0, ny, "y0")
         self.r0 = vector(r0, self.Lr.shape[1], "r0")
         if input_limits is None:
-            self.low, self.high = np.full(nu, -np.inf), np.full(nu, np.inf)
+            low, high = np.full(nu, -np.inf), np.full(nu, np.inf)
         else:
-            self.low, self.high = (vector(b, nu, "input_limits") for b in input_limits)
+            low, high = (vector(b, nu, "input_limits") for b in input_limits)
+        # Per member (one row each): the bounds, the operating point's output, the observer's start.
+        self.low, self.high = low[None, :], high[None, :]
+        self.x0_rows, self.y0_rows = self.x0[None, :], self.y0[None, :]
         self._state_names = list(plant.state_labels)
         # Named plant channels become the controller's port declarations (python-control's default
         # labels, u[0] and y[0], name nothing).
@@ -209,20 +212,26 @@ class ObserverStateFeedback(ControllerBase):
         # xpred' = Ad (xhat - x0) + Bd (u - u0)
         P = np.zeros((n, n + nu + 1))
         P[:, :n], P[:, n : n + nu], P[:, -1] = self.Ad, self.Bd, -self.Ad @ self.x0 - self.Bd @ self.u0
-        self._W, self._P = W, P
+        self._W, self._P = W[None], P[None]
+        self._pinv_C = np.linalg.pinv(self.C)[None]
         self._sizes = (n, nu, ny, nr)
         self._ni = ni
 
     def reset(self) -> None:
         """Forget the previous run; the next measurement initializes the observer."""
         n, nu, ny, nr = self._sizes
-        self._w = np.zeros(n + self._ni + ny + nr + 1)
-        self._w[-1] = 1.0
-        self._v = np.zeros(n + nu + 1 + ny)
+        self._w = np.zeros((self.size, n + self._ni + ny + nr + 1))
+        self._w[:, -1] = 1.0
+        self._v = np.zeros((self.size, n + nu + 1 + ny))
         self._started = False
-        self.state_estimate = self.x0.copy()
+        self.state_estimates = self.x0_rows.copy()
 
-    def step(self, t: float, y: np.ndarray, r: np.ndarray) -> np.ndarray:
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Every member's sample: ``Y`` (members, outputs) and ``R`` (members, references) to the inputs.
+
+        One sample is two matrix products per member (numpy's matmul over the stack of the members' own
+        matrices, one matrix-vector product each), the input clamped in between.
+        """
         n, nu, ny, _ = self._sizes
         ni = self._ni
         w = self._w
@@ -231,36 +240,37 @@ class ObserverStateFeedback(ControllerBase):
             # the first measurement: an observer started at the operating point
             # would see the whole initial offset as innovation and kick the
             # unmeasured states (and the input) with it.
-            w[:n] = np.linalg.pinv(self.C) @ (y - self.y0)
+            w[:, :n] = np.matmul(self._pinv_C, (Y - self.y0_rows)[:, :, None])[:, :, 0]
             self._started = True
-        w[n + ni : n + ni + ny] = y
-        w[n + ni + ny : -1] = r
-        v = self._W @ w
-        u = v[n : n + nu]
+        w[:, n + ni : n + ni + ny] = Y
+        w[:, n + ni + ny : -1] = R
+        v = np.matmul(self._W, w[:, :, None])[:, :, 0]
+        u = v[:, n : n + nu]
         if ni:
             unclamped = u.copy()
         np.maximum(u, self.low, out=u)
         np.minimum(u, self.high, out=u)
-        np.matmul(self._P, v[: n + nu + 1], out=w[:n])
-        if ni and np.array_equal(u, unclamped):
-            w[n : n + ni] += self.sample_time * (r - y)
+        w[:, :n] = np.matmul(self._P, v[:, : n + nu + 1, None])[:, :, 0]
+        if ni:
+            # Conditional integration: a member's integrators hold while any of its inputs is clamped.
+            held = (u == unclamped).all(axis=1)
+            w[held, n : n + ni] += self.sample_time * (R[held] - Y[held])
         self._v = v
-        self.state_estimate = v[:n]
+        self.state_estimates = v[:, :n]
         return u
 
-    def signals(self) -> np.ndarray:
-        """The innovation ``y - C xpred`` of the latest sample, one entry per output."""
-        return self._v[self._sizes[0] + self._sizes[1] + 1 :]
+    def signals_batch(self) -> np.ndarray:
+        """The innovation ``y - C xpred`` of the latest sample, one entry per output, (members, outputs)."""
+        return self._v[:, self._sizes[0] + self._sizes[1] + 1 :]
 
-    @classmethod
-    def batched(cls, members: Sequence[ObserverStateFeedback]) -> BatchedObserverStateFeedback | None:
-        """One object stepping all ``members`` (just reset) at once; None if they differ in their sizes."""
-        first = members[0]
-        same = all(
-            type(m) is type(first) and m._sizes == first._sizes and m._ni == first._ni and m._W.shape == first._W.shape
-            for m in members
+    def stackable(self, other: Any) -> bool:
+        return (
+            super().stackable(other)
+            and other._sizes == self._sizes
+            and other._ni == self._ni
+            and other.sample_time == self.sample_time
+            and not (self._started or other._started)
         )
-        return BatchedObserverStateFeedback(members) if same else None
 
     @functools.cached_property
     def continuous_lq(self) -> LQDesign:
@@ -312,57 +322,3 @@ class ObserverStateFeedback(ControllerBase):
                 else {}
             ),
         }
-
-
-class BatchedObserverStateFeedback:
-    """B :class:`ObserverStateFeedback` controllers stepped together: ``step_batch(t, Y, R) -> U``.
-
-    Member j's arithmetic is its own controller's, operation for operation: each sample's two matrix
-    products are ``np.matmul`` over the stack of the members' own matrices, which numpy computes as one
-    matrix-vector product per member, the one :meth:`ObserverStateFeedback.step` calls; so every member's
-    inputs, estimates and innovations are bit for bit those of its scalar controller (tested).  Made by
-    :meth:`ObserverStateFeedback.batched` from members that were just reset.
-    """
-
-    def __init__(self, members: Sequence[ObserverStateFeedback]):
-        first = members[0]
-        self.sample_time = first.sample_time
-        self._sizes, self._ni = first._sizes, first._ni
-        self._W = np.stack([m._W for m in members])
-        self._P = np.stack([m._P for m in members])
-        self._pinv_C = np.stack([np.linalg.pinv(m.C) for m in members])
-        self._y0 = np.stack([m.y0 for m in members])
-        self.low = np.stack([m.low for m in members])
-        self.high = np.stack([m.high for m in members])
-        self._w = np.stack([m._w for m in members])
-        self._v = np.stack([m._v for m in members])
-        self._started = False
-        self.state_estimates = self._v[:, : self._sizes[0]]
-
-    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
-        """Every member's sample: ``Y`` (B, outputs) and ``R`` (B, references) to the inputs (B, inputs)."""
-        n, nu, ny, _ = self._sizes
-        ni = self._ni
-        w = self._w
-        if not self._started:
-            w[:, :n] = np.matmul(self._pinv_C, (Y - self._y0)[:, :, None])[:, :, 0]
-            self._started = True
-        w[:, n + ni : n + ni + ny] = Y
-        w[:, n + ni + ny : -1] = R
-        v = np.matmul(self._W, w[:, :, None])[:, :, 0]
-        u = v[:, n : n + nu]
-        if ni:
-            unclamped = u.copy()
-        np.maximum(u, self.low, out=u)
-        np.minimum(u, self.high, out=u)
-        w[:, :n] = np.matmul(self._P, v[:, : n + nu + 1, None])[:, :, 0]
-        if ni:
-            held = (u == unclamped).all(axis=1)
-            w[held, n : n + ni] += self.sample_time * (R[held] - Y[held])
-        self._v = v
-        self.state_estimates = v[:, :n]
-        return u
-
-    def signals_batch(self) -> np.ndarray:
-        """Every member's innovation, (B, outputs)."""
-        return self._v[:, self._sizes[0] + self._sizes[1] + 1 :]

@@ -74,7 +74,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from reglab.controllers.base import ControllerBase
+from reglab.controllers.base import MemberLaw
 
 from reglab.checks import number
 from reglab.errors import ReglabError
@@ -84,6 +84,7 @@ __all__ = [
     "LinearStateFeedback",
     "RotaryPendulumEnergy",
     "SwingUpSupervisor",
+    "rotary_pendulum_energies",
     "wrap_angle",
 ]
 
@@ -91,9 +92,59 @@ __all__ = [
 SWING_UP, BALANCE = 0, 1
 
 
-def wrap_angle(angle: float) -> float:
-    """``angle`` (rad) wrapped into [-pi, pi)."""
+def wrap_angle(angle: Any) -> Any:
+    """``angle`` (rad) wrapped into [-pi, pi): a number, or every entry of an array (numpy's ``%`` on
+    floats is Python's, so the two round alike)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _sin_cos(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Python's (libm's) sin and cos of every entry: numpy's vectorized ones need not round the same, and a
+    member of a sweep must compute what its single run does."""
+    values = angle.tolist()
+    return np.array([math.sin(a) for a in values]), np.array([math.cos(a) for a in values])
+
+
+def rotary_pendulum_energies(
+    angle: np.ndarray,
+    w1: np.ndarray,
+    w2: np.ndarray,
+    *,
+    upright_inertia: Any,
+    pivot_inertia: Any,
+    axial_inertia: Any,
+    coupling: Any,
+    mgl: Any,
+) -> dict[str, np.ndarray]:
+    """A rotary pendulum's energies at pendulum angles ``angle`` (rad, from upright) and the arm's and the
+    pendulum's rates ``w1``, ``w2`` (rad/s), all arrays of one shape; the parameters as
+    :class:`RotaryPendulumEnergy`'s (numbers, or arrays of that shape).
+
+    Returns ``potential`` (J, zero hanging), ``kinetic`` and ``total`` (J), ``momentum`` (the angular
+    momentum about the vertical, kg m^2/s), ``available`` (``total - momentum^2 / (2 J0)``, J) with
+    ``pumping_available`` (its rate per unit input, rad/s), and ``pendulum`` (the pendulum's own energy in
+    the arm's frame, J) with ``pumping_pendulum``.  The Furuta lab's derived energies and the swing-up's
+    energy model both come from here.
+    """
+    s, c = _sin_cos(np.asarray(angle, dtype=float).ravel())
+    s, c = s.reshape(np.shape(angle)), c.reshape(np.shape(angle))
+    across = pivot_inertia - axial_inertia
+    m11 = upright_inertia + across * s * s
+    m12 = coupling * c
+    potential = mgl * (1.0 + c)
+    kinetic = 0.5 * (m11 * w1 * w1 + pivot_inertia * w2 * w2) + m12 * w1 * w2
+    total = kinetic + potential
+    momentum = m11 * w1 + m12 * w2
+    return {
+        "potential": potential,
+        "kinetic": kinetic,
+        "total": total,
+        "momentum": momentum,
+        "available": total - momentum * momentum / (2.0 * upright_inertia),
+        "pumping_available": w1 - momentum / upright_inertia,
+        "pendulum": 0.5 * pivot_inertia * w2 * w2 + potential,
+        "pumping_pendulum": -w2 * c,
+    }
 
 
 def _positive(value: Any, name: str, owner: str, *, allow_zero: bool = False) -> float:
@@ -113,7 +164,7 @@ class RotaryPendulumEnergy:
     With x2 from the upward vertical, ``M11(x2) = J0 + Jc sin^2 x2`` the
     inertia about the vertical, the kinetic energy is
     ``(M11 x3^2 + 2 c cos(x2) x3 x4 + J_B x4^2) / 2`` and the potential
-    energy ``m g l (1 + cos x2)`` (zero hanging).
+    energy ``m g l (1 + cos x2)`` (zero hanging); :func:`rotary_pendulum_energies` computes them.
 
     Parameters
     ----------
@@ -129,6 +180,8 @@ class RotaryPendulumEnergy:
         c = m3 L2 l, kg m^2.
     mgl : float
         m3 g l, N m.
+    measure : {"available", "pendulum"}
+        Which energy the swing-up pumps (see the module docstring).
     """
 
     upright_inertia: float
@@ -155,29 +208,41 @@ class RotaryPendulumEnergy:
         """Er = 2 m g l, J: the pendulum upright at rest, measured from hanging at rest."""
         return 2.0 * self.mgl
 
+    def parameters(self) -> np.ndarray:
+        """``[J0, J_B, axial inertia, c, m g l]``: one member's row of :class:`EnergySwingUp`'s energy model."""
+        return np.array([self.upright_inertia, self.pivot_inertia, self.axial_inertia, self.coupling, self.mgl])
+
     def evaluate(self, y: np.ndarray) -> tuple[float, float, float, float, float]:
-        """``(V, E, H, E_available, pumping)`` at outputs ``y``.
+        """``(V, E, H, E_swing, pumping)`` at outputs ``y``.
 
         V and E (J): the pendulum's potential energy and the total energy;
-        H (kg m^2/s): the angular momentum about the vertical; E_available
-        = E - H^2 / (2 J0) (J); pumping = x3 - H / J0 (rad/s), the rate at
-        which a unit input raises E_available.
+        H (kg m^2/s): the angular momentum about the vertical; E_swing the energy the swing-up pumps
+        (``E - H^2 / (2 J0)``, or the pendulum's own); pumping the rate at which a unit input raises it.
         """
-        angle, w1, w2 = float(y[1]), float(y[2]), float(y[3])
-        s, c = math.sin(angle), math.cos(angle)
-        across = self.pivot_inertia - self.axial_inertia
-        m11 = self.upright_inertia + across * s * s
-        m12 = self.coupling * c
-        potential = self.mgl * (1.0 + c)
-        total = 0.5 * (m11 * w1 * w1 + self.pivot_inertia * w2 * w2) + m12 * w1 * w2 + potential
-        momentum = m11 * w1 + m12 * w2
-        if self.measure == "pendulum":
-            return potential, total, momentum, 0.5 * self.pivot_inertia * w2 * w2 + potential, -w2 * c
-        available = total - momentum * momentum / (2.0 * self.upright_inertia)
-        return potential, total, momentum, available, w1 - momentum / self.upright_inertia
+        rows = np.asarray(y, dtype=float)[None, :]
+        values = _energy_rows(rows, self.parameters()[None, :], np.array([self.measure == "pendulum"]))
+        v, e, h, swing, pumping = values[0].tolist()
+        return v, e, h, swing, pumping
 
 
-class EnergySwingUp(ControllerBase):
+def _energy_rows(Y: np.ndarray, parameters: np.ndarray, own: np.ndarray) -> np.ndarray:
+    """Each member's ``(V, E, H, E_swing, pumping)`` (members, 5) from its outputs and its energy model's row."""
+    energies = rotary_pendulum_energies(
+        Y[:, 1],
+        Y[:, 2],
+        Y[:, 3],
+        upright_inertia=parameters[:, 0],
+        pivot_inertia=parameters[:, 1],
+        axial_inertia=parameters[:, 2],
+        coupling=parameters[:, 3],
+        mgl=parameters[:, 4],
+    )
+    swing = np.where(own, energies["pendulum"], energies["available"])
+    pumping = np.where(own, energies["pumping_pendulum"], energies["pumping_available"])
+    return np.stack([energies["potential"], energies["total"], energies["momentum"], swing, pumping], axis=1)
+
+
+class EnergySwingUp(MemberLaw):
     """Bang-bang energy pumping (thesis 3.7.1, reglab's reading; see the module docstring).
 
     Parameters
@@ -209,6 +274,21 @@ class EnergySwingUp(ControllerBase):
             "total_energy": "J",
         }
     )
+    member_arrays = (
+        "u_maxes",
+        "switchvalues",
+        "multipliers",
+        "uppers",
+        "lowers",
+        "energies",
+        "own",
+        "level",
+        "guard",
+        "reached",
+        "reversals",
+        "sign",
+        "values",
+    )
 
     def __init__(
         self,
@@ -238,6 +318,12 @@ class EnergySwingUp(ControllerBase):
             )
         self.sample_time = None if sample_time is None else _positive(sample_time, "sample_time", owner)
         self.literal = bool(literal)
+        # Per member (one row each): the settings and the energy model.
+        self.u_maxes, self.switchvalues = np.array([self.u_max]), np.array([self.switchvalue])
+        self.multipliers = np.array([self.energymultiplier])
+        self.uppers, self.lowers = np.array([self.upper_level]), np.array([self.lower_level])
+        self.energies = energy.parameters()[None, :]
+        self.own = np.array([energy.measure == "pendulum"])
         self.reset()
 
     @property
@@ -247,59 +333,76 @@ class EnergySwingUp(ControllerBase):
 
     def reset(self) -> None:
         """Start over: the first level, guard off, no reversal yet."""
-        self.level = self.switchvalue
-        self.guard = False
-        self.reached = False
-        self.reversals = 0
-        self.sign = 1.0
-        self._values = (0.0, 0.0, 0.0, 0.0, 0.0)
+        self.reset_members(np.ones(self.size, dtype=bool))
 
-    def observe(self, y: np.ndarray) -> tuple[float, float, float, float, float]:
-        """Update the recorded energies from ``y`` without acting (the supervisor calls it while balancing)."""
-        self._values = self.energy.evaluate(y)
-        return self._values
+    def reset_members(self, rows: np.ndarray) -> None:
+        """Start over for the members ``rows`` (a mask): a supervisor's swing-up after a fall."""
+        if not hasattr(self, "level"):
+            B = self.size
+            self.level, self.guard, self.reached = np.zeros(B), np.zeros(B, bool), np.zeros(B, bool)
+            self.reversals, self.sign, self.values = np.zeros(B), np.zeros(B), np.zeros((B, 5))
+        self.level[rows] = self.switchvalues[rows]
+        self.guard[rows], self.reached[rows] = False, False
+        self.reversals[rows], self.sign[rows] = 0.0, 1.0
+        self.values[rows] = 0.0
 
-    def step(self, t: float, y: np.ndarray, r: np.ndarray) -> np.ndarray:
-        potential, total, _, available, pumping = self.observe(y)
+    def observe(self, Y: np.ndarray) -> np.ndarray:
+        """Every member's energies ``(V, E, H, E_swing, pumping)`` from its outputs, recorded without acting
+        (the supervisor calls it while balancing)."""
+        self.values = _energy_rows(Y, self.energies, self.own)
+        return self.values
+
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        self.observe(Y)
+        return self.push(np.ones(self.size, dtype=bool))[:, None]
+
+    def push(self, up: np.ndarray) -> np.ndarray:
+        """The input of the members ``up`` (a mask; 0 for the others) from the energies just observed."""
+        potential, total, _, swing, pumping = self.values.T
         if self.literal:
-            return self._literal_step(potential, total)
-        sign = 1.0 if pumping >= 0.0 else -1.0
-        if sign != self.sign:
-            self.sign = sign
-            self.reversals += 1
-            if self.reached:
-                self.level *= self.energymultiplier
-            self.reached = False
-        self.reached |= available >= self.level
-        if available >= self.upper_level:
-            self.guard = True
-        elif self.guard and available < self.lower_level:
-            self.guard = False
-        if self.guard:
-            # E_available is conserved on a frictionless arm: above the guard's
-            # level, brake, where the thesis waits for friction to take it down.
-            braking = self.energy.measure == "available" and available > self.upper_level
-            return np.array([-sign * self.u_max]) if braking else np.zeros(1)
-        if available >= self.level:
-            return np.zeros(1)
-        return np.array([sign * self.u_max])
+            turn = up & (potential > self.level)
+            self.sign[turn] = -self.sign[turn]
+            self.reversals[turn] += 1
+            self.level[turn] *= self.multipliers[turn]
+            on = up & (total >= self.uppers)
+            self.guard[on] = True
+            self.guard[up & ~on & self.guard & (total < self.lowers)] = False
+            out = np.where(self.guard | (total >= self.level), 0.0, self.sign * self.u_maxes)
+            return np.where(up, out, 0.0)
+        sign = np.where(pumping >= 0.0, 1.0, -1.0)
+        turned = up & (sign != self.sign)
+        self.sign[turned] = sign[turned]
+        self.reversals[turned] += 1
+        grow = turned & self.reached
+        self.level[grow] *= self.multipliers[grow]
+        self.reached[turned] = False
+        self.reached[up] |= swing[up] >= self.level[up]
+        on = up & (swing >= self.uppers)
+        self.guard[on] = True
+        self.guard[up & ~on & self.guard & (swing < self.lowers)] = False
+        # E_available is conserved on a frictionless arm: above the guard's level, brake, where the
+        # thesis waits for friction to take it down.
+        braking = self.guard & ~self.own & (swing > self.uppers)
+        out = np.where(
+            self.guard,
+            np.where(braking, -sign * self.u_maxes, 0.0),
+            np.where(swing >= self.level, 0.0, sign * self.u_maxes),
+        )
+        return np.where(up, out, 0.0)
 
-    def _literal_step(self, potential: float, total: float) -> np.ndarray:
-        if potential > self.level:
-            self.sign = -self.sign
-            self.reversals += 1
-            self.level *= self.energymultiplier
-        if total >= self.upper_level:
-            self.guard = True
-        elif self.guard and total < self.lower_level:
-            self.guard = False
-        if self.guard or total >= self.level:
-            return np.zeros(1)
-        return np.array([self.sign * self.u_max])
+    def signals_batch(self) -> np.ndarray:
+        potential, total, _, swing, _ = self.values.T
+        return np.stack(
+            [self.level, potential, swing, total, self.guard.astype(float), self.reversals.astype(float)], axis=1
+        )
 
-    def signals(self) -> np.ndarray:
-        potential, total, _, available, _ = self._values
-        return np.array([self.level, potential, available, total, float(self.guard), float(self.reversals)])
+    def stackable(self, other: Any) -> bool:
+        return (
+            super().stackable(other)
+            and other.literal == self.literal
+            and other.sample_time == self.sample_time
+            and not (self.reversals.any() or other.reversals.any())
+        )
 
     @property
     def design(self) -> dict[str, Any]:
@@ -314,7 +417,7 @@ class EnergySwingUp(ControllerBase):
         }
 
 
-class LinearStateFeedback(ControllerBase):
+class LinearStateFeedback(MemberLaw):
     """``u = u0 - L (x - x0)`` on measured states, angle differences wrapped into [-pi, pi).
 
     Parameters
@@ -336,6 +439,8 @@ class LinearStateFeedback(ControllerBase):
         function of no arguments is called when ``design`` is asked for (a comparison that costs
         more than the design itself, which a sweep's members never report).
     """
+
+    member_arrays = ("gains", "x0_rows", "u0_rows")
 
     def __init__(
         self,
@@ -365,16 +470,29 @@ class LinearStateFeedback(ControllerBase):
             raise ReglabError(f"LinearStateFeedback wrap indices must be below the state size {n}; got {self.wrap}")
         self.sample_time = None if sample_time is None else _positive(sample_time, "sample_time", "LinearStateFeedback")
         self.info = dict(info or {})
+        # Per member (one row each); x0_rows is this object's own x0 (a supervisor moves it at a capture).
+        self.gains, self.u0_rows = L[None], self.u0[None, :]
+        self.x0_rows = self.x0[None, :]
+        self.x0 = self.x0_rows[0]
+
+    def command_batch(self, Y: np.ndarray, x0: np.ndarray | None = None, rows: Any = slice(None)) -> np.ndarray:
+        """The inputs for outputs ``Y`` (members, outputs) whose first n entries are the state, unclamped;
+        ``x0`` and ``rows`` when ``Y`` holds only the members ``rows`` (their own operating points)."""
+        x0 = self.x0_rows[rows] if x0 is None else x0
+        dx = Y[:, : x0.shape[1]] - x0
+        for i in self.wrap:
+            dx[:, i] = wrap_angle(dx[:, i])
+        return self.u0_rows[rows] - np.matmul(self.gains[rows], dx[:, :, None])[:, :, 0]
 
     def command(self, y: np.ndarray) -> np.ndarray:
-        """The input for outputs ``y`` (whose first n entries are the state), unclamped."""
-        dx = np.asarray(y[: self.x0.size], dtype=float) - self.x0
-        for i in self.wrap:
-            dx[i] = wrap_angle(dx[i])
-        return self.u0 - self.L @ dx
+        """The input for outputs ``y`` (whose first n entries are the state), unclamped: one member."""
+        return self.command_batch(np.asarray(y, dtype=float)[None, :])[0]
 
-    def step(self, t: float, y: np.ndarray, r: np.ndarray) -> np.ndarray:
-        return self.command(y)
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        return self.command_batch(Y)
+
+    def stackable(self, other: Any) -> bool:
+        return super().stackable(other) and other.L.shape == self.L.shape and other.wrap == self.wrap
 
     @property
     def design(self) -> dict[str, Any]:
@@ -387,7 +505,7 @@ class LinearStateFeedback(ControllerBase):
         return {"L": self.L, "x0": self.x0, "u0": self.u0, **info}
 
 
-class SwingUpSupervisor(ControllerBase):
+class SwingUpSupervisor(MemberLaw):
     """Swing up, catch, balance; swing up again if the pendulum falls.
 
     The supervisor starts in swing-up (mode 0) unless the pendulum is already
@@ -426,6 +544,7 @@ class SwingUpSupervisor(ControllerBase):
 
     #: The controllers it is made of (``ControllerBase.for_lab`` finds them).
     parts = ("swing_up", "balance")
+    member_arrays = ("captures_at", "falls_at", "limits", "limited", "x0_start", "mode", "u", "captures", "falls")
 
     def __init__(
         self,
@@ -441,8 +560,8 @@ class SwingUpSupervisor(ControllerBase):
         input_unit: str = "",
     ):
         owner = "SwingUpSupervisor"
-        if not callable(getattr(swing_up, "step", None)) or not callable(getattr(balance, "command", None)):
-            raise ReglabError(f"{owner} needs a swing-up controller with step() and a balance law with command()")
+        if not isinstance(swing_up, EnergySwingUp) or not isinstance(balance, LinearStateFeedback):
+            raise ReglabError(f"{owner} needs an EnergySwingUp to swing up and a LinearStateFeedback to balance")
         self.swing_up, self.balance = swing_up, balance
         self.capture_angle = _positive(capture_angle, "capture_angle", owner)
         self.fall_angle = _positive(fall_angle, "fall_angle", owner)
@@ -455,62 +574,77 @@ class SwingUpSupervisor(ControllerBase):
         self.input_limit = None if input_limit is None else _positive(input_limit, "input_limit", owner)
         self.hold = tuple(_index(i, "hold index", owner) for i in hold)
         self.sample_time = sample_time if sample_time is not None else getattr(swing_up, "sample_time", None)
-        self._x0 = balance.x0.copy()
         self.signal_names = ("mode", "u_command", *swing_up.signal_names)
         self.signal_units = {"u_command": str(input_unit), **dict(getattr(swing_up, "signal_units", {}))}
+        # Per member (one row each).
+        self.captures_at, self.falls_at = np.array([self.capture_angle]), np.array([self.fall_angle])
+        self.limits = np.array([math.inf if self.input_limit is None else self.input_limit])
+        self.limited = np.array([self.input_limit is not None])
+        self.x0_start = balance.x0_rows.copy()
         self.reset()
 
     def reset(self) -> None:
+        B = self.size
         self.swing_up.reset()
-        self.balance.x0[:] = self._x0
-        self.mode = SWING_UP
-        self.captures = self.falls = 0
-        self.u = np.zeros(1)
+        self.balance.x0_rows[:] = self.x0_start
+        self.mode = np.full(B, SWING_UP)
+        self.captures, self.falls = np.zeros(B, dtype=int), np.zeros(B, dtype=int)
+        self.u = np.zeros((B, self.balance.u0_rows.shape[1]))
 
-    def _capturable(self, y: np.ndarray) -> bool:
-        if abs(wrap_angle(float(y[self.angle_index]))) >= self.capture_angle:
-            return False
-        saved = self.balance.x0.copy()
-        for i in self.hold:
-            self.balance.x0[i] = y[i]
-        u = self.balance.command(y)
-        if self.input_limit is not None and np.any(np.abs(u) > self.input_limit):
-            self.balance.x0[:] = saved
-            return False
-        return True
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Every member's command, (members, inputs), unclamped; ``R`` unused."""
+        balance, swing_up = self.balance, self.swing_up
+        angle = np.abs(wrap_angle(Y[:, self.angle_index]))
+        fell = (self.mode == BALANCE) & (angle > self.falls_at)
+        if fell.any():
+            self.mode[fell] = SWING_UP
+            self.falls[fell] += 1
+            swing_up.reset_members(fell)
+            balance.x0_rows[fell] = self.x0_start[fell]
+        near = (self.mode == SWING_UP) & ~(angle >= self.captures_at)
+        if near.any():
+            # A capture holds the arm where it is: the balance law's operating point takes its angle.
+            trial = balance.x0_rows.copy()
+            for i in self.hold:
+                trial[near, i] = Y[near, i]
+            u = balance.command_batch(Y, trial)
+            caught = near & ~(self.limited & (np.abs(u) > self.limits[:, None]).any(axis=1))
+            balance.x0_rows[caught] = trial[caught]
+            self.mode[caught] = BALANCE
+            self.captures[caught] += 1
+        swing_up.observe(Y)
+        balancing = self.mode == BALANCE
+        out = np.zeros_like(self.u)
+        if balancing.any():
+            out[balancing] = balance.command_batch(Y[balancing], balance.x0_rows[balancing], balancing)
+        up = ~balancing
+        if up.any():
+            out[:, 0] = np.where(up, swing_up.push(up), out[:, 0])
+        self.u = out
+        return out
 
-    def step(self, t: float, y: np.ndarray, r: np.ndarray) -> np.ndarray:
-        if self.mode == BALANCE and abs(wrap_angle(float(y[self.angle_index]))) > self.fall_angle:
-            self.mode = SWING_UP
-            self.falls += 1
-            self.swing_up.reset()
-            self.balance.x0[:] = self._x0
-        if self.mode == SWING_UP and self._capturable(y):
-            self.mode = BALANCE
-            self.captures += 1
-        if self.mode == BALANCE:
-            self.swing_up.observe(y)
-            self.u = self.balance.command(y)
-        else:
-            self.u = np.asarray(self.swing_up.step(t, y, r), dtype=float)
-        return self.u
+    def signals_batch(self) -> np.ndarray:
+        """Every member's mode, command and swing-up signals (level, energies, guard, reversals)."""
+        return np.concatenate([self.mode.astype(float)[:, None], self.u[:, :1], self.swing_up.signals_batch()], axis=1)
 
-    def signals(self) -> np.ndarray:
-        return np.concatenate([[float(self.mode), float(self.u[0])], self.swing_up.signals()])
+    def stackable(self, other: Any) -> bool:
+        return (
+            super().stackable(other)
+            and other.angle_index == self.angle_index
+            and other.hold == self.hold
+            and other.sample_time == self.sample_time
+            and not (self.captures.any() or other.captures.any())
+            and self.swing_up.stackable(other.swing_up)
+            and self.balance.stackable(other.balance)
+        )
 
     @classmethod
-    def batched(cls, members: Sequence[SwingUpSupervisor]) -> BatchedSwingUpSupervisor | None:
-        """One object stepping all ``members`` (just reset; reglab's own swing-up and balance law) at once."""
-        for m in members:
-            if type(m) is not cls or type(m.swing_up) is not EnergySwingUp or m.swing_up.literal:
-                return None
-            if type(m.balance) is not LinearStateFeedback or m.captures or m.falls:
-                return None
-            if m.balance.L.shape != members[0].balance.L.shape or m.hold != members[0].hold:
-                return None
-            if m.angle_index != members[0].angle_index or m.balance.wrap != members[0].balance.wrap:
-                return None
-        return BatchedSwingUpSupervisor(members)
+    def stack(cls, members: Sequence[Any]) -> Any:
+        out = super().stack(members)
+        if out is not None and len(members) > 1:
+            out.swing_up = EnergySwingUp.stack([m.swing_up for m in members])
+            out.balance = LinearStateFeedback.stack([m.balance for m in members])
+        return out
 
     @property
     def design(self) -> dict[str, Any]:
@@ -521,148 +655,3 @@ class SwingUpSupervisor(ControllerBase):
             "fall_angle": self.fall_angle,
             "capture_input_limit": self.input_limit,
         }
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    """:func:`wrap_angle` of every entry (numpy's ``%`` on floats is Python's: the same bits)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-class BatchedSwingUpSupervisor:
-    """B :class:`SwingUpSupervisor` controllers stepped together: ``step_batch(t, Y, R) -> U``.
-
-    The modes, the swing-up's levels, guards and reversals, and the balance law's operating points are
-    arrays; each branch of the scalar code is a mask.  Every member's input and signals are bit for bit
-    its scalar supervisor's (tested): the energies' sin and cos are Python's (libm's), one member at a
-    time, since numpy's vectorized sin need not round the same; the rest is the same IEEE operations in
-    the same order, the balance law's ``L @ dx`` one BLAS call per member.  Made by
-    :meth:`SwingUpSupervisor.batched` from members that were just reset.
-    """
-
-    def __init__(self, members: Sequence[SwingUpSupervisor]):
-        def column(values: Sequence[float]) -> np.ndarray:
-            return np.array([float(v) for v in values])
-
-        swing = [m.swing_up for m in members]
-        energy = [s.energy for s in swing]
-        first = members[0]
-        self.angle_index, self.hold, self.wrap = first.angle_index, list(first.hold), list(first.balance.wrap)
-        self.capture = column([m.capture_angle for m in members])
-        self.fall = column([m.fall_angle for m in members])
-        self.limit = column([math.inf if m.input_limit is None else m.input_limit for m in members])
-        self.limited = np.array([m.input_limit is not None for m in members])
-        self.L = np.stack([m.balance.L for m in members])
-        self.u0 = np.stack([m.balance.u0 for m in members])
-        self.x0_start = np.stack([m._x0 for m in members])
-        self.x0 = np.stack([m.balance.x0 for m in members])
-        # The swing-up's settings and state.
-        self.u_max = column([s.u_max for s in swing])
-        self.switchvalue = column([s.switchvalue for s in swing])
-        self.multiplier = column([s.energymultiplier for s in swing])
-        self.upper = column([s.upper_level for s in swing])
-        self.lower = column([s.lower_level for s in swing])
-        self.level = column([s.level for s in swing])
-        self.guard = np.array([s.guard for s in swing])
-        self.reached = np.array([s.reached for s in swing])
-        self.reversals = column([s.reversals for s in swing])
-        self.sign = column([s.sign for s in swing])
-        # The energy model.
-        self.upright = column([e.upright_inertia for e in energy])
-        self.pivot = column([e.pivot_inertia for e in energy])
-        self.axial = column([e.axial_inertia for e in energy])
-        self.coupling = column([e.coupling for e in energy])
-        self.mgl = column([e.mgl for e in energy])
-        self.own_energy = np.array([e.measure == "pendulum" for e in energy])
-        self.mode = np.full(len(members), SWING_UP)
-        self.u = np.zeros((len(members), first.balance.u0.size))
-        self.values = np.zeros((len(members), 5))  # potential, total, momentum, swing-up energy, pumping
-
-    def _command(self, Y: np.ndarray, x0: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
-        """The balance law (:meth:`LinearStateFeedback.command`) of the members ``rows`` (Y and x0 theirs)."""
-        dx = Y[:, : x0.shape[1]] - x0
-        for i in self.wrap:
-            dx[:, i] = _wrap(dx[:, i])
-        return self.u0[rows] - np.matmul(self.L[rows], dx[:, :, None])[:, :, 0]
-
-    def _energies(self, Y: np.ndarray) -> np.ndarray:
-        """:meth:`RotaryPendulumEnergy.evaluate` of every row: (B, 5)."""
-        angle, w1, w2 = Y[:, 1], Y[:, 2], Y[:, 3]
-        s = np.array([math.sin(a) for a in angle.tolist()])
-        c = np.array([math.cos(a) for a in angle.tolist()])
-        across = self.pivot - self.axial
-        m11 = self.upright + across * s * s
-        m12 = self.coupling * c
-        potential = self.mgl * (1.0 + c)
-        total = 0.5 * (m11 * w1 * w1 + self.pivot * w2 * w2) + m12 * w1 * w2 + potential
-        momentum = m11 * w1 + m12 * w2
-        available = total - momentum * momentum / (2.0 * self.upright)
-        pumping = w1 - momentum / self.upright
-        own = 0.5 * self.pivot * w2 * w2 + potential
-        swing = np.where(self.own_energy, own, available)
-        pump = np.where(self.own_energy, -w2 * c, pumping)
-        return np.stack([potential, total, momentum, swing, pump], axis=1)
-
-    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
-        """Every member's sample: ``Y`` (B, outputs), ``R`` unused; the commands (B, inputs), unclamped."""
-        angle = np.abs(_wrap(Y[:, self.angle_index]))
-        fell = (self.mode == BALANCE) & (angle > self.fall)
-        if fell.any():
-            self.mode[fell] = SWING_UP
-            self.level[fell], self.guard[fell], self.reached[fell] = self.switchvalue[fell], False, False
-            self.reversals[fell], self.sign[fell] = 0.0, 1.0
-            self.values[fell] = 0.0
-            self.x0[fell] = self.x0_start[fell]
-        near = (self.mode == SWING_UP) & ~(angle >= self.capture)
-        if near.any():
-            trial = self.x0.copy()
-            for i in self.hold:
-                trial[near, i] = Y[near, i]
-            u = self._command(Y, trial)
-            caught = near & ~(self.limited & (np.abs(u) > self.limit[:, None]).any(axis=1))
-            self.x0[caught] = trial[caught]
-            self.mode[caught] = BALANCE
-        self.values = self._energies(Y)
-        swing_energy, pumping = self.values[:, 3], self.values[:, 4]
-        balance = self.mode == BALANCE
-        out = np.zeros_like(self.u)
-        if balance.any():
-            out[balance] = self._command(Y[balance], self.x0[balance], balance)
-        up = ~balance
-        if up.any():
-            sign = np.where(pumping >= 0.0, 1.0, -1.0)
-            turned = up & (sign != self.sign)
-            self.sign[turned] = sign[turned]
-            self.reversals[turned] += 1
-            grow = turned & self.reached
-            self.level[grow] *= self.multiplier[grow]
-            self.reached[turned] = False
-            self.reached[up] |= swing_energy[up] >= self.level[up]
-            on = up & (swing_energy >= self.upper)
-            self.guard[on] = True
-            self.guard[up & ~on & self.guard & (swing_energy < self.lower)] = False
-            braking = self.guard & ~self.own_energy & (swing_energy > self.upper)
-            push = np.where(
-                self.guard,
-                np.where(braking, -sign * self.u_max, 0.0),
-                np.where(swing_energy >= self.level, 0.0, sign * self.u_max),
-            )
-            out[up, 0] = push[up]
-        self.u = out
-        return out
-
-    def signals_batch(self) -> np.ndarray:
-        """Every member's mode, command and swing-up signals (level, energies, guard, reversals)."""
-        potential, total, _, swing, _ = self.values.T
-        return np.stack(
-            [
-                self.mode.astype(float),
-                self.u[:, 0],
-                self.level,
-                potential,
-                swing,
-                total,
-                self.guard.astype(float),
-                self.reversals,
-            ],
-            axis=1,
-        )

@@ -66,8 +66,8 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
-from reglab.controllers.base import ControllerBase
-from reglab.controllers.pid import PID, BatchedPID
+from reglab.controllers.base import MemberLaw, one_member
+from reglab.controllers.pid import PID
 
 from reglab.checks import number
 from reglab.errors import ReglabError
@@ -86,10 +86,6 @@ __all__ = [
 ]
 
 
-def _points(y: np.ndarray) -> tuple[float, float, float, float, float, float]:
-    return float(y[0]), float(y[1]), float(y[2]), float(y[3]), float(y[4]), float(y[5])
-
-
 def thesis_matrix(y: np.ndarray) -> np.ndarray:
     """The thesis's H (m) from the measured points ``y = [x1, y1, x2, y2, x3, y3]`` (m).
 
@@ -100,10 +96,14 @@ def thesis_matrix(y: np.ndarray) -> np.ndarray:
         H = [[y2 - y3, y1 - y3],
              [x3 - x2, x3 - x1]]
 
-    ``det H = (p3 - p2) x (p3 - p1)`` (the z component of the cross product).
+    ``det H = (p3 - p2) x (p3 - p1)`` (the z component of the cross product).  With rows of points
+    ``y`` (members, 6), one matrix per row, (members, 2, 2).
     """
-    x1, y1, x2, y2, x3, y3 = _points(y)
-    return np.array([[y2 - y3, y1 - y3], [x3 - x2, x3 - x1]])
+    Y = np.asarray(y, dtype=float)
+    rows = Y.reshape(-1, 6)
+    x1, y1, x2, y2, x3, y3 = (rows[:, k] for k in range(6))
+    H = np.stack([np.stack([y2 - y3, y1 - y3], axis=1), np.stack([x3 - x2, x3 - x1], axis=1)], axis=1)
+    return H if Y.ndim == 2 else H[0]
 
 
 def closed_chain_jacobian(y: np.ndarray) -> np.ndarray:
@@ -123,48 +123,71 @@ def closed_chain_jacobian(y: np.ndarray) -> np.ndarray:
     (``rho = |p3|``).  ``J`` is singular where H is (``a`` parallel to ``b``:
     the loop's two sides in line; there the formula above is 0 / 0 and the
     closed form of K1 is used) and also where ``K1 = 0`` (the tip at the base
-    when ``L1 = L2`` folds the outer links back: the tip cannot move).
+    when ``L1 = L2`` folds the outer links back: the tip cannot move).  With rows of points
+    ``y`` (members, 6), one Jacobian per row, (members, 2, 2).
     """
-    x1, y1, x2, y2, x3, y3 = _points(y)
+    Y = np.asarray(y, dtype=float)
+    rows = Y.reshape(-1, 6)
+    x1, y1, x2, y2, x3, y3 = (rows[:, k] for k in range(6))
     ax, ay, bx, by = x3 - x1, y3 - y1, x3 - x2, y3 - y2
     c1 = -ax * y1 + ay * x1  # a . R p1 = p1 x a
     c2 = -bx * y2 + by * x2  # b . R p2 = p2 x b
     det = ax * by - ay * bx  # a x b
-    if abs(det) <= 1e-12 * (ax * ax + ay * ay + bx * bx + by * by):
-        # a parallel to b (the driven links in line, or on top of each other):
-        # c1, c2 and det all vanish.  Their ratio K1 has the closed form
-        # rho^2 / (rho^2 + L2^2 - L1^2), with the lengths from the points.
-        rho2 = x3 * x3 + y3 * y3
-        denominator = rho2 + ax * ax + ay * ay - x1 * x1 - y1 * y1
-        if denominator == 0.0:
-            return np.zeros((2, 2))  # no velocity map at all; the damped inverse copes
-        return (rho2 / denominator) * thesis_matrix(y)
-    # [a^T; b^T]^-1 = [[by, -ay], [-bx, ax]] / det
-    return np.array([[by * c1, -ay * c2], [-bx * c1, ax * c2]]) / det
+    # a parallel to b (the driven links in line, or on top of each other): c1, c2 and det all vanish.
+    # Their ratio K1 has the closed form rho^2 / (rho^2 + L2^2 - L1^2), with the lengths from the points.
+    inline = np.abs(det) <= 1e-12 * (ax * ax + ay * ay + bx * bx + by * by)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # [a^T; b^T]^-1 = [[by, -ay], [-bx, ax]] / det
+        J = np.stack([np.stack([by * c1, -ay * c2], axis=1), np.stack([-bx * c1, ax * c2], axis=1)], axis=1)
+        J = J / det[:, None, None]
+        if inline.any():
+            rho2 = x3 * x3 + y3 * y3
+            denominator = rho2 + ax * ax + ay * ay - x1 * x1 - y1 * y1
+            K1 = rho2 / denominator
+            # no velocity map at all where the denominator vanishes; the damped inverse copes
+            singular = np.where((denominator == 0.0)[:, None, None], 0.0, K1[:, None, None] * thesis_matrix(rows))
+            J = np.where(inline[:, None, None], singular, J)
+    return J if Y.ndim == 2 else J[0]
 
 
-def damped_inverse(matrix: np.ndarray, threshold: float, max_damping_ratio: float = 1.0):
-    """``(inverse, lambda, s_min, s_max)``: the damped least-squares inverse of a 2x2 matrix.
+def damped_inverse(matrix: np.ndarray, threshold: Any, max_damping_ratio: Any = 1.0) -> tuple[Any, Any, Any, Any]:
+    """``(inverse, lambda, s_min, s_max)``: the damped least-squares inverse of a 2x2 matrix (or of a stack).
 
     ``lambda = 0`` (the exact inverse) while ``s_min >= eps = threshold * s_max``;
     below, ``lambda^2 = (max_damping_ratio * eps)^2 (1 - (s_min / eps)^2)``.
-    A zero (or non-finite) matrix gives a zero inverse and ``lambda = inf``.
+    A zero (or non-finite) matrix gives a zero inverse and ``lambda = inf``.  For a stack (members, 2, 2),
+    ``threshold`` and ``max_damping_ratio`` are per member and each result has the member axis.
     """
-    if not np.all(np.isfinite(matrix)):
-        return np.zeros((2, 2)), math.inf, 0.0, math.inf
-    u, s, vt = np.linalg.svd(matrix)
-    s_max, s_min = float(s[0]), float(s[1])
-    if s_max == 0.0:
-        return np.zeros((2, 2)), math.inf, 0.0, 0.0
+    M = np.asarray(matrix, dtype=float)
+    single = M.ndim == 2
+    M = M.reshape(-1, 2, 2)
+    B = M.shape[0]
+    threshold = np.broadcast_to(np.asarray(threshold, dtype=float), (B,))
+    ratios = np.broadcast_to(np.asarray(max_damping_ratio, dtype=float), (B,)).tolist()
+    finite = np.isfinite(M).all(axis=(1, 2))
+    u, s, vt = np.linalg.svd(np.where(finite[:, None, None], M, 0.0))
+    s_max, s_min = s[:, 0].copy(), s[:, 1].copy()
+    usable = finite & (s_max != 0.0)
     eps = threshold * s_max
-    lam2 = 0.0
-    if s_min < eps:
-        lam2 = (max_damping_ratio * eps) ** 2 * (1.0 - (s_min / eps) ** 2)
-    gains = s / (s * s + lam2)
-    return (vt.T * gains) @ u.T, math.sqrt(lam2), s_min, s_max
+    lam2 = np.zeros(B)
+    for j in np.flatnonzero(usable & (s_min < eps)).tolist():
+        # The rare damped member in Python's arithmetic: the one rounding for a row of one or of many.
+        e = float(eps[j])
+        lam2[j] = (ratios[j] * e) ** 2 * (1.0 - (float(s_min[j]) / e) ** 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gains = s / (s * s + lam2[:, None])
+    inverses = (np.swapaxes(vt, 1, 2) * gains[:, None, :]) @ np.swapaxes(u, 1, 2)
+    inverses[~usable] = 0.0
+    lam = np.sqrt(lam2)
+    lam[~usable] = math.inf
+    s_min[~usable] = 0.0
+    s_max[~finite] = math.inf
+    if single:
+        return inverses[0], float(lam[0]), float(s_min[0]), float(s_max[0])
+    return inverses, lam, s_min, s_max
 
 
-class TaskSpacePID(ControllerBase, ABC):
+class TaskSpacePID(MemberLaw, ABC):
     """Two PIDs (x and y of the tip) mapped to two torques through the inverse of :meth:`task_matrix`.
 
     Parameters
@@ -212,6 +235,20 @@ class TaskSpacePID(ControllerBase, ABC):
     )
     #: Name of the matrix this controller inverts (for reports).
     matrix_name = "M"
+    member_arrays = (
+        "torque_low",
+        "torque_high",
+        "thresholds",
+        "damping_ratios",
+        "damped_samples",
+        "saturated_samples",
+        "samples",
+        "first_damped_time",
+        "first_saturated_time",
+        "largest_damping",
+        "largest_saturation",
+        "_signals",
+    )
 
     def __init__(
         self,
@@ -236,8 +273,9 @@ class TaskSpacePID(ControllerBase, ABC):
             raise ReglabError("torque_limits must bracket zero: (low < 0, high > 0) for both torques")
         self.sample_time = float(sample_time)
         self.K2, self.Ti, self.Td, self.Tf = float(K2), float(Ti), float(Td), float(Tf)
-        self.torque_low, self.torque_high = low, high
+        self.torque_low, self.torque_high = low[None, :], high[None, :]
         self.dls_threshold, self.max_damping_ratio = float(dls_threshold), float(max_damping_ratio)
+        self.thresholds, self.damping_ratios = np.array([self.dls_threshold]), np.array([self.max_damping_ratio])
         ki = 0.0 if math.isinf(self.Ti) else self.K2 / self.Ti
         self.pids = tuple(
             PID(self.K2, ki, self.K2 * self.Td, sample_time=self.sample_time, tf=self.Tf, b=1.0, c=0.0)
@@ -258,7 +296,7 @@ class TaskSpacePID(ControllerBase, ABC):
                 own.Ti,
                 own.Td,
                 Tf=own.Tf,
-                torque_limits=(own.torque_low, own.torque_high),
+                torque_limits=(own.torque_low[0], own.torque_high[0]),
                 dls_threshold=own.dls_threshold,
                 max_damping_ratio=own.max_damping_ratio,
             )
@@ -267,82 +305,93 @@ class TaskSpacePID(ControllerBase, ABC):
     # ------------------------------------------------------------ the matrix
     @abstractmethod
     def task_matrix(self, y: np.ndarray) -> np.ndarray:
-        """The 2x2 matrix of tip motion per driven-angle motion whose inverse maps task effort to torques."""
+        """The 2x2 matrix of tip motion per driven-angle motion whose inverse maps task effort to torques
+        (one per row of points for rows, (members, 2, 2))."""
 
     # ------------------------------------------------------------ protocol
     def reset(self) -> None:
         for pid in self.pids:
             pid.reset()
-        self._signals = (0.0,) * len(self.signal_names)
-        self.damped_samples = 0
-        self.saturated_samples = 0
-        self.samples = 0
-        self.first_damped_time = math.nan
-        self.first_saturated_time = math.nan
-        self.largest_damping = 0.0
-        self.largest_saturation = 1.0
+        B = self.size
+        self._signals = np.zeros((B, len(self.signal_names)))
+        self.damped_samples = np.zeros(B, dtype=int)
+        self.saturated_samples = np.zeros(B, dtype=int)
+        self.samples = np.zeros(B, dtype=int)
+        self.first_damped_time = np.full(B, math.nan)
+        self.first_saturated_time = np.full(B, math.nan)
+        self.largest_damping = np.zeros(B)
+        self.largest_saturation = np.ones(B)
 
-    def step(self, t: float, y: np.ndarray, r: np.ndarray) -> np.ndarray:
-        x3, y3 = float(y[4]), float(y[5])
-        xr, yr = float(r[0]), float(r[1])
-        v = np.array([self.pids[0].update(xr, x3), self.pids[1].update(yr, y3)])
-        inverse, lam, s_min, s_max = damped_inverse(self.task_matrix(y), self.dls_threshold, self.max_damping_ratio)
-        torque = inverse @ v
+    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Every member's torques: ``Y`` (members, 6) the measured points, ``R`` (members, 2) the tip reference."""
+        x3, y3, xr, yr = Y[:, 4:5], Y[:, 5:6], R[:, 0:1], R[:, 1:2]
+        v = np.concatenate([self.pids[0].step_batch(t, x3, xr), self.pids[1].step_batch(t, y3, yr)], axis=1)
+        inverse, lam, s_min, s_max = damped_inverse(self.task_matrix(Y), self.thresholds, self.damping_ratios)
+        torque = np.matmul(inverse, v[:, :, None])[:, :, 0]
         # The largest factor by which a torque exceeds its limit on its own side.
-        over = max(
-            (torque[i] / self.torque_high[i]) if torque[i] > 0 else (torque[i] / self.torque_low[i]) for i in range(2)
-        )
-        scale = max(1.0, over)
-        if scale > 1.0:
-            torque = torque / scale
+        ratio = np.where(torque > 0, torque / self.torque_high, torque / self.torque_low)
+        over = np.where(ratio[:, 1] > ratio[:, 0], ratio[:, 1], ratio[:, 0])  # max(), the first of equals
+        scale = np.where(over > 1.0, over, 1.0)
+        saturated = scale > 1.0
+        if saturated.any():
+            torque[saturated] = torque[saturated] / scale[saturated, None]
             # Back-calculation: the integrators see the task-space effort that was applied.
-            applied = v / scale
-            for pid, vi, ai in zip(self.pids, v, applied, strict=True):
-                pid.integral += pid.sample_time * pid.kt * (ai - vi)
-            self.saturated_samples += 1
-            if math.isnan(self.first_saturated_time):
-                self.first_saturated_time = t
-            self.largest_saturation = max(self.largest_saturation, scale)
+            applied = v[saturated] / scale[saturated, None]
+            for column, pid in enumerate(self.pids):
+                pid.integral[saturated] += (
+                    pid.h[saturated] * pid.kt[saturated] * (applied[:, column] - v[saturated, column])
+                )
+            self.saturated_samples[saturated] += 1
+            self.first_saturated_time[saturated & np.isnan(self.first_saturated_time)] = t
+            self.largest_saturation = np.where(
+                saturated & (scale > self.largest_saturation), scale, self.largest_saturation
+            )
         # A zero or non-finite matrix (no inverse at all) reports as fully damped.
-        damping = lam / s_max if 0 < s_max < math.inf else 1.0
-        if lam > 0.0:
-            self.damped_samples += 1
-            if math.isnan(self.first_damped_time):
-                self.first_damped_time = t
-            self.largest_damping = max(self.largest_damping, damping)
+        proper = (s_max > 0) & (s_max < math.inf)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            damping = np.where(proper, lam / s_max, 1.0)
+            rcond = np.where(proper, s_min / s_max, 0.0)
+        damped = lam > 0.0
+        if damped.any():
+            self.damped_samples[damped] += 1
+            self.first_damped_time[damped & np.isnan(self.first_damped_time)] = t
+            self.largest_damping = np.where(damped & (damping > self.largest_damping), damping, self.largest_damping)
         self.samples += 1
-        x1, y1, x2, y2 = float(y[0]), float(y[1]), float(y[2]), float(y[3])
-        det_h = (x3 - x2) * (y3 - y1) - (y3 - y2) * (x3 - x1)  # (p3 - p2) x (p3 - p1)
-        ratio = s_min / s_max if 0 < s_max < math.inf else 0.0
-        self._signals = (xr - x3, yr - y3, det_h, ratio, damping, scale)
+        x1, y1, x2, y2 = Y[:, 0], Y[:, 1], Y[:, 2], Y[:, 3]
+        det_h = (Y[:, 4] - x2) * (Y[:, 5] - y1) - (Y[:, 5] - y2) * (Y[:, 4] - x1)  # (p3 - p2) x (p3 - p1)
+        self._signals = np.stack([R[:, 0] - Y[:, 4], R[:, 1] - Y[:, 5], det_h, rcond, damping, scale], axis=1)
         return torque
 
-    def signals(self) -> tuple[float, ...]:
+    def signals_batch(self) -> np.ndarray:
         """Tip errors (m), det H (m^2), ``s_min / s_max``, damping ``lambda / s_max``, torque scale-down factor."""
         return self._signals
 
+    def stackable(self, other: Any) -> bool:
+        return (
+            super().stackable(other)
+            and other.sample_time == self.sample_time
+            and not (self.samples.any() or other.samples.any())
+            and all(a.stackable(b) for a, b in zip(self.pids, other.pids, strict=True))
+        )
+
     @classmethod
-    def batched(cls, members: Sequence[TaskSpacePID]) -> BatchedTaskSpacePID | None:
-        """One object stepping all ``members`` (just reset, all of one class) at once; else None."""
-        kind = type(members[0])
-        if any(type(m) is not kind or m.samples for m in members):
-            return None
-        pids = [PID.batched([m.pids[i] for m in members]) for i in range(2)]
-        if pids[0] is None or pids[1] is None:
-            return None
-        return BatchedTaskSpacePID(members, pids[0], pids[1])
+    def stack(cls, members: Sequence[Any]) -> Any:
+        out = super().stack(members)
+        if out is not None and len(members) > 1:
+            out.pids = tuple(PID.stack([m.pids[k] for m in members]) for k in range(2))
+        return out
 
     @property
     def report(self) -> dict[str, Any]:
         """What the singularity handling and the torque bound did during the run."""
         return {
-            "samples": self.samples,
-            "damped_samples": self.damped_samples,
-            "first_damped_time": self.first_damped_time,
-            "largest_damping_ratio": self.largest_damping,
-            "saturated_samples": self.saturated_samples,
-            "first_saturated_time": self.first_saturated_time,
-            "largest_saturation": self.largest_saturation,
+            "samples": one_member(self.samples),
+            "damped_samples": one_member(self.damped_samples),
+            "first_damped_time": one_member(self.first_damped_time),
+            "largest_damping_ratio": one_member(self.largest_damping),
+            "saturated_samples": one_member(self.saturated_samples),
+            "first_saturated_time": one_member(self.first_saturated_time),
+            "largest_saturation": one_member(self.largest_saturation),
         }
 
     @property
@@ -353,12 +402,12 @@ class TaskSpacePID(ControllerBase, ABC):
             "Ti": self.Ti,
             "Td": self.Td,
             "Tf": self.Tf,
-            "kp": self.pids[0].kp,
-            "ki": self.pids[0].ki,
-            "kd": self.pids[0].kd,
-            "kt": self.pids[0].kt,
-            "torque_low": self.torque_low,
-            "torque_high": self.torque_high,
+            "kp": one_member(self.pids[0].kp),
+            "ki": one_member(self.pids[0].ki),
+            "kd": one_member(self.pids[0].kd),
+            "kt": one_member(self.pids[0].kt),
+            "torque_low": self.torque_low[0],
+            "torque_high": self.torque_high[0],
             "dls_threshold": self.dls_threshold,
             "max_damping_ratio": self.max_damping_ratio,
             "sample_time": self.sample_time,
@@ -381,84 +430,3 @@ class JacobianTaskSpacePID(TaskSpacePID):
 
     def task_matrix(self, y: np.ndarray) -> np.ndarray:
         return closed_chain_jacobian(y)
-
-
-class BatchedTaskSpacePID:
-    """B :class:`TaskSpacePID` controllers stepped together: ``step_batch(t, Y, R) -> U``.
-
-    Each member's torques and signals are bit for bit its scalar controller's (tested): the PIDs are
-    :class:`BatchedPID`; the SVDs and matrix products run over the stack of 2x2 matrices, which numpy
-    computes one LAPACK or BLAS call per member, the call :func:`damped_inverse` makes; the rare damped
-    rows take their damping with Python's own arithmetic, as the scalar code does; the rest is the same
-    IEEE operations in the same order.  The thesis's H is built as arrays; other task matrices (the
-    closed-chain Jacobian, with its branch at the singular set) member by member.  The run report's
-    counters (:attr:`TaskSpacePID.report`) are not kept.
-    """
-
-    def __init__(self, members: Sequence[TaskSpacePID], pid_x: BatchedPID, pid_y: BatchedPID):
-        self.members = list(members)
-        self.pid_x, self.pid_y = pid_x, pid_y
-        self.thesis = type(members[0]) is ThesisTaskSpacePID
-        self.low = np.stack([m.torque_low for m in members])
-        self.high = np.stack([m.torque_high for m in members])
-        self.threshold = np.array([m.dls_threshold for m in members])
-        self.damping_ratio = [m.max_damping_ratio for m in members]
-        self._signals = np.zeros((len(members), 6))
-
-    def _matrices(self, Y: np.ndarray) -> np.ndarray:
-        if self.thesis:
-            x1, y1, x2, y2, x3, y3 = (Y[:, k] for k in range(6))
-            return np.stack([np.stack([y2 - y3, y1 - y3], axis=1), np.stack([x3 - x2, x3 - x1], axis=1)], axis=1)
-        return np.stack([m.task_matrix(Y[j]) for j, m in enumerate(self.members)])
-
-    def _damped_inverses(self, M: np.ndarray) -> tuple[np.ndarray, ...]:
-        """:func:`damped_inverse` of every matrix of the stack: ``(inverses, lambdas, s_min, s_max)``."""
-        B = M.shape[0]
-        finite = np.isfinite(M).all(axis=(1, 2))
-        u, s, vt = np.linalg.svd(np.where(finite[:, None, None], M, 0.0))
-        s_max, s_min = s[:, 0].copy(), s[:, 1].copy()
-        usable = finite & (s_max != 0.0)
-        eps = self.threshold * s_max
-        lam2 = np.zeros(B)
-        for j in np.flatnonzero(usable & (s_min < eps)):
-            e = float(eps[j])
-            lam2[j] = (self.damping_ratio[j] * e) ** 2 * (1.0 - (float(s_min[j]) / e) ** 2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            gains = s / (s * s + lam2[:, None])
-        inverses = (np.swapaxes(vt, 1, 2) * gains[:, None, :]) @ np.swapaxes(u, 1, 2)
-        inverses[~usable] = 0.0
-        lam = np.sqrt(lam2)
-        lam[~usable] = math.inf
-        s_min[~usable] = 0.0
-        s_max[~finite] = math.inf
-        return inverses, lam, s_min, s_max
-
-    def step_batch(self, t: float, Y: np.ndarray, R: np.ndarray) -> np.ndarray:
-        """Every member's sample: ``Y`` (B, 6) the measured points, ``R`` (B, 2) the tip reference."""
-        x3, y3, xr, yr = Y[:, 4:5], Y[:, 5:6], R[:, 0:1], R[:, 1:2]
-        v = np.concatenate([self.pid_x.step_batch(t, x3, xr), self.pid_y.step_batch(t, y3, yr)], axis=1)
-        inverses, lam, s_min, s_max = self._damped_inverses(self._matrices(Y))
-        torque = np.matmul(inverses, v[:, :, None])[:, :, 0]
-        ratio = np.where(torque > 0, torque / self.high, torque / self.low)
-        over = np.where(ratio[:, 1] > ratio[:, 0], ratio[:, 1], ratio[:, 0])  # max(), first of equals
-        scale = np.where(over > 1.0, over, 1.0)
-        saturated = scale > 1.0
-        if saturated.any():
-            torque[saturated] = torque[saturated] / scale[saturated, None]
-            applied = v[saturated] / scale[saturated, None]
-            for column, pid in enumerate((self.pid_x, self.pid_y)):
-                pid.integral[saturated] += (
-                    pid.h[saturated] * pid.kt[saturated] * (applied[:, column] - v[saturated, column])
-                )
-        proper = (s_max > 0) & (s_max < math.inf)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            damping = np.where(proper, lam / s_max, 1.0)
-            rcond = np.where(proper, s_min / s_max, 0.0)
-        x1, y1, x2, y2 = Y[:, 0], Y[:, 1], Y[:, 2], Y[:, 3]
-        det_h = (Y[:, 4] - x2) * (Y[:, 5] - y1) - (Y[:, 5] - y2) * (Y[:, 4] - x1)
-        self._signals = np.stack([R[:, 0] - Y[:, 4], R[:, 1] - Y[:, 5], det_h, rcond, damping, scale], axis=1)
-        return torque
-
-    def signals_batch(self) -> np.ndarray:
-        """Every member's tip errors, det H, rcond, damping and torque scale-down, (B, 6)."""
-        return self._signals

@@ -156,8 +156,10 @@ agree with that term to 2e-12).
 
 Energies (3.18), from the model state
 --------------------------------------
-The derived signals are the thesis's energies from MuJoCo's state (its body
-velocities and positions): ``T1 = J1 w1^2 / 2`` (rod 1: the thesis sets it to
+The derived signals are the thesis's energies of the true state, from the
+closed-form model the swing-up's energy model uses too (one function,
+checked against MuJoCo's own energy, mass matrix and body velocities in the
+tests): ``T1 = J1 w1^2 / 2`` (rod 1: the thesis sets it to
 zero, which its 2 mm rod makes true to 1e-6; the QUBE's rotor and hub are 2 %
 of the inertia about the vertical), ``T2 = J_A w2^2 / 2``, ``T3 = m3 vG3^2 / 2 + ...``,
 ``V3 = m3 g yG3`` with yG3 measured from rod 3's centre hanging (V3 is zero
@@ -202,7 +204,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from functools import cached_property
 from typing import ClassVar, Literal
 
 import control
@@ -215,6 +216,7 @@ from reglab.controllers.swingup import (
     LinearStateFeedback,
     RotaryPendulumEnergy,
     SwingUpSupervisor,
+    rotary_pendulum_energies,
     wrap_angle,
 )
 
@@ -665,122 +667,44 @@ class FurutaLab(Lab[FurutaParameters]):
             Port("E_pendulum", "J", "J_B x4^2 / 2 + V3: the pendulum's own energy in the arm's frame"),
         )
 
-    def energies(self, qpos: np.ndarray, qvel: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
-        """``[T1, T2, T3, V3, E, H, E_available, E_pendulum]`` at one state, from MuJoCo's kinematics and mass matrix.
+    def energies(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """``[T1, T2, T3, V3, E, H, E_available, E_pendulum]`` at one state (see :meth:`energy_rows`)."""
+        return self.energy_rows(np.concatenate([qpos, qvel])[None, :])[0]
 
-        Energies in J, H in kg m^2/s; see the module docstring.  ``data`` is scratch space (a fresh
-        ``MjData`` when None; a run passes its own, made once).
+    def energy_rows(self, X: np.ndarray) -> np.ndarray:
+        """``[T1, T2, T3, V3, E, H, E_available, E_pendulum]`` of every row ``[x1, x2, x3, x4, ...]`` of ``X``.
+
+        Energies in J, H in kg m^2/s, from the closed-form model the swing-up's energy model uses too
+        (:func:`reglab.controllers.swingup.rotary_pendulum_energies`, with this lab's parameters): rod 1
+        and the arm turn rigidly about the vertical (``T1 = J1 x3^2 / 2``, ``T2 = J_A x3^2 / 2``), the
+        pendulum holds the rest of the kinetic energy.  ``tests/test_furuta.py`` checks them against
+        MuJoCo's own energy and mass matrix.
         """
-        m = self.mujoco_model()
-        d = mujoco.MjData(m) if data is None else data
-        ids = self._energy_ids
-        d.qpos[:2], d.qvel[:2] = qpos, qvel
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_makeM(m, d)
-        mujoco.mj_comVel(m, d)
-        velocity = np.empty(6)
-        # [angular; linear] velocity in the world frame, at each object.
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, ids["rod1"], velocity, 0)
-        w1 = velocity[:3].copy()
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, ids["rod2"], velocity, 0)
-        w2 = velocity[:3].copy()
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, ids["G3"], velocity, 0)
-        w3, v3 = velocity[:3], velocity[3:]
-        axis = d.xmat[ids["rod3"]].reshape(3, 3)[:, 2]
-        spin = w3 @ axis
-        w3_across = w3 - spin * axis
-        m3, l3 = m.body_mass[ids["rod3"]], m.body_ipos[ids["rod3"]][2]
-        J3, J3_axial = m.body_inertia[ids["rod3"]][0], m.body_inertia[ids["rod3"]][2]
-        out = np.empty(8)
-        out[0] = 0.5 * m.body_inertia[ids["rod1"]][2] * (w1 @ w1)
-        out[1] = 0.5 * m.body_inertia[ids["rod2"]][2] * (w2 @ w2)
-        out[2] = 0.5 * m3 * (v3 @ v3) + 0.5 * J3 * (w3_across @ w3_across) + 0.5 * J3_axial * spin**2
-        hanging = d.site_xpos[ids["B"]][2] - l3
-        out[3] = -m.opt.gravity[2] * m3 * (d.site_xpos[ids["G3"]][2] - hanging)
-        out[4] = out[0] + out[1] + out[2] + out[3]
-        momentum = np.empty(m.nv)
-        mujoco.mj_mulM(m, d, momentum, d.qvel)
-        out[5] = momentum[0]
-        out[6] = out[4] - out[5] ** 2 / (2.0 * self._upright_inertia)
-        out[7] = 0.5 * (J3 + m3 * l3**2) * qvel[1] ** 2 + out[3]
-        return out
-
-    @cached_property
-    def _energy_ids(self) -> dict[str, int]:
-        m = self.mujoco_model()
-        return {
-            "rod1": m.body("rod1").id,
-            "rod2": m.body("rod2").id,
-            "rod3": m.body("rod3").id,
-            "G3": m.site("G3").id,
-            "B": m.site("B").id,
-        }
-
-    @cached_property
-    def _upright_inertia(self) -> float:
-        """J0: the (arm, arm) entry of the mass matrix with the pendulum upright, kg m^2."""
-        m = self.mujoco_model()
-        d = mujoco.MjData(m)
-        mujoco.mj_forward(m, d)
-        full = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, d, full)
-        return float(full[0, 0])
-
-    def energy_rows(self, X: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
-        """:meth:`energies` of every row ``[x1, x2, x3, x4, ...]`` of ``X``, (rows, 8).
-
-        The same kinematics from MuJoCo and the same formulas, with the arithmetic on Python floats
-        rather than on 3-vectors: a run's derived energies cost a third as much (the sums' order
-        differs from :meth:`energies`' dot products, so the two agree to round-off, not bit for bit).
-        """
-        m = self.mujoco_model()
-        d = mujoco.MjData(m) if data is None else data
-        ids = self._energy_ids
-        rod1, rod2, rod3, g3, b = ids["rod1"], ids["rod2"], ids["rod3"], ids["G3"], ids["B"]
-        body, site = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_SITE
-        I1, I2 = float(m.body_inertia[rod1][2]), float(m.body_inertia[rod2][2])
-        m3, l3 = float(m.body_mass[rod3]), float(m.body_ipos[rod3][2])
-        J3, J3_axial = float(m.body_inertia[rod3][0]), float(m.body_inertia[rod3][2])
-        g, J0, J_B = -float(m.opt.gravity[2]), self._upright_inertia, J3 + m3 * l3**2
-        v1, v2, v3, momentum = np.empty(6), np.empty(6), np.empty(6), np.empty(m.nv)
-        xmat, site_z = d.xmat, d.site_xpos[:, 2]
-        out = np.empty((len(X), 8))
-        for row, x in enumerate(X.tolist()):
-            d.qpos[:2], d.qvel[:2] = x[:2], x[2:4]
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_makeM(m, d)
-            mujoco.mj_comVel(m, d)
-            mujoco.mj_objectVelocity(m, d, body, rod1, v1, 0)
-            mujoco.mj_objectVelocity(m, d, body, rod2, v2, 0)
-            mujoco.mj_objectVelocity(m, d, site, g3, v3, 0)
-            mujoco.mj_mulM(m, d, momentum, d.qvel)
-            a1, a2, a3 = v1.tolist(), v2.tolist(), v3.tolist()
-            ax, ay, az = xmat[rod3, 2], xmat[rod3, 5], xmat[rod3, 8]  # the rod's axis: the frame's z column
-            spin = a3[0] * ax + a3[1] * ay + a3[2] * az
-            cx, cy, cz = a3[0] - spin * ax, a3[1] - spin * ay, a3[2] - spin * az
-            T1 = 0.5 * I1 * (a1[0] * a1[0] + a1[1] * a1[1] + a1[2] * a1[2])
-            T2 = 0.5 * I2 * (a2[0] * a2[0] + a2[1] * a2[1] + a2[2] * a2[2])
-            T3 = (
-                0.5 * m3 * (a3[3] * a3[3] + a3[4] * a3[4] + a3[5] * a3[5])
-                + 0.5 * J3 * (cx * cx + cy * cy + cz * cz)
-                + 0.5 * J3_axial * spin**2
-            )
-            V3 = g * m3 * (site_z[g3] - (site_z[b] - l3))
-            E = T1 + T2 + T3 + V3
-            H = float(momentum[0])
-            out[row] = (T1, T2, T3, V3, E, H, E - H * H / (2.0 * J0), 0.5 * J_B * x[3] ** 2 + V3)
-        return out
+        p = self.params
+        model = self.energy_model()
+        w1 = X[:, 2]
+        energies = rotary_pendulum_energies(
+            X[:, 1],
+            w1,
+            X[:, 3],
+            upright_inertia=model.upright_inertia,
+            pivot_inertia=model.pivot_inertia,
+            axial_inertia=model.axial_inertia,
+            coupling=model.coupling,
+            mgl=model.mgl,
+        )
+        T1 = 0.5 * p.column_inertia * w1 * w1
+        T2 = 0.5 * p.arm_inertia * w1 * w1
+        T3 = energies["kinetic"] - T1 - T2
+        columns = ("potential", "total", "momentum", "available", "pendulum")
+        return np.column_stack([T1, T2, T3, *(energies[c] for c in columns)])
 
     def derived_computation(self, episode: Episode) -> Callable[[Trajectory, int, int], np.ndarray]:
-        data = mujoco.MjData(self.mujoco_model())
-
         def compute(trajectory: Trajectory, start: int, stop: int) -> np.ndarray:
             X = trajectory.values("state")[start:stop]
             out = np.empty((stop - start, 9))
-            out[:, 0] = (X[:, 1] + math.pi) % (2 * math.pi) - math.pi
-            out[:, 1:] = self.energy_rows(X, data)
+            out[:, 0] = wrap_angle(X[:, 1])
+            out[:, 1:] = self.energy_rows(X)
             return out
 
         return compute

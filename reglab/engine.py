@@ -171,12 +171,13 @@ def _group_key(setup: RunSetup) -> tuple[Any, ...]:
 
 
 def _controller_side(setups: Sequence[RunSetup]) -> ControllerSide:
-    """One law stepping every member's controller when the controllers offer it, else each member's own."""
+    """One law stepping every member's controller when the controllers offer it (reglab's own, written over
+    the member axis: :class:`reglab.controllers.MemberLaw`), else each member's own object."""
     controllers = [s.controller for s in setups]
     kind = type(controllers[0])
-    make = getattr(kind, "batched", None)
-    if len(controllers) > 1 and make is not None and all(type(c) is kind for c in controllers):
-        law = make(controllers)
+    stack = getattr(kind, "stack", None)
+    if callable(stack) and all(type(c) is kind for c in controllers):
+        law = stack(controllers)
         if law is not None:
             return OneLaw(law, controllers)
     return EachMember(controllers)

@@ -203,28 +203,41 @@ def test_the_labs_own_controllers_step_as_one_batch_and_stay_bit_for_bit(lab, sc
         assert_same_as_single_run(lab, scenario, result, overrides=dict(member.overrides) or None, seed=member.seed)
 
 
-def test_the_batched_observer_is_its_members_scalar_observers():
+# Each law is written once over a member axis (one controller: one member).  A stack of members is one
+# object; each of its rows must be that member's own controller, stepped alone, bit for bit: stacking
+# must neither mix the members' settings nor their states, whatever branches each member takes.
+
+
+def stack_of(controllers):
+    stacked = type(controllers[0]).stack([copy_of(c) for c in controllers])
+    assert stacked is not None and stacked.size == len(controllers)
+    stacked.reset()
+    for c in controllers:
+        c.reset()
+    return stacked
+
+
+def test_a_stack_of_observers_is_its_members_stepped_alone():
     from reglab.controllers.state_feedback import ObserverStateFeedback
 
     from reglab.runner import prepare
 
     # Three tanks controllers with integral action (and its anti-windup), for different weights; clamped inputs.
     setups = [prepare("tanks", "integral", overrides={"q_level": q}) for q in (300.0, 1000.0, 3000.0)]
-    scalar = [s.controller for s in setups]
-    for c in scalar:
-        c.reset()
-    batched = ObserverStateFeedback.batched([copy_of(c) for c in scalar])
+    alone = [s.controller for s in setups]
+    stacked = stack_of(alone)
+    assert isinstance(stacked, ObserverStateFeedback)
     rng = np.random.default_rng(0)
-    ny, nr = scalar[0]._sizes[2], scalar[0]._sizes[3]
+    ny, nr = alone[0]._sizes[2], alone[0]._sizes[3]
     for k in range(200):
         Y = rng.uniform(0.0, 2.0, size=(3, ny))
         R = np.full((3, nr), 1.0 + 0.5 * (k > 100))
-        U = batched.step_batch(k * 1.0, Y, R)
-        for j, c in enumerate(scalar):
+        U = stacked.step_batch(k * 1.0, Y, R)
+        for j, c in enumerate(alone):
             np.testing.assert_array_equal(U[j], c.step(k * 1.0, Y[j], R[j]))
-            np.testing.assert_array_equal(batched.state_estimates[j], c.state_estimate)
-            np.testing.assert_array_equal(batched.signals_batch()[j], c.signals())
-    assert (U == np.stack([c.high for c in scalar])).any()  # the clamp was exercised
+            np.testing.assert_array_equal(stacked.state_estimates[j], c.state_estimate)
+            np.testing.assert_array_equal(stacked.signals_batch()[j], c.signals())
+    assert (U == np.stack([c.high[0] for c in alone])).any()  # the clamp was exercised
 
 
 def copy_of(controller):
@@ -233,46 +246,41 @@ def copy_of(controller):
     return copy.deepcopy(controller)
 
 
-def test_the_batched_pid_is_its_members_scalar_pids():
+def test_a_stack_of_pids_is_its_members_stepped_alone():
     from reglab.controllers.pid import PID
 
     # Gains, filters, setpoint weights and limits that differ per member; a reference step that saturates.
-    scalar = [
+    alone = [
         PID(2.0, 4.0, 0.1, sample_time=0.01, tf=0.02, b=0.8, c=0.5, u_min=-1.0, u_max=1.0),
         PID(5.0, 1.0, 0.0, sample_time=0.01, u_min=-3.0, u_max=3.0),
-        PID(0.5, 0.0, 0.2, sample_time=0.02, tf=0.0, kt=3.0),
+        PID(0.5, 0.0, 0.2, sample_time=0.01, tf=0.0, kt=3.0),
     ]
-    batched = PID.batched([copy_of(c) for c in scalar])
-    assert batched is not None
+    stacked = stack_of(alone)
     rng = np.random.default_rng(1)
     saturated = False
     for k in range(300):
         Y = rng.normal(0.0, 0.3, size=(3, 1))
         R = np.full((3, 1), 2.0 if k > 50 else 0.0)
-        U = batched.step_batch(0.01 * k, Y, R)
-        for j, c in enumerate(scalar):
-            assert U[j, 0] == c.step(0.01 * k, Y[j], R[j])
-            assert tuple(batched.signals_batch()[j]) == c.signals()
-            saturated |= U[j, 0] in (c.u_min, c.u_max)
+        U = stacked.step_batch(0.01 * k, Y, R)
+        for j, c in enumerate(alone):
+            assert U[j, 0] == c.update(float(R[j, 0]), float(Y[j, 0]))
+            assert tuple(stacked.signals_batch()[j]) == tuple(c.signals())
+            saturated |= U[j, 0] in (c.u_min[0], c.u_max[0])
     assert saturated  # the anti-windup path was exercised
-    # A PID started bumplessly (a supervisor's switch) is stepped on its own.
+    # A PID started bumplessly (a supervisor's switch), or on another sample time, is stepped on its own.
     bumpless = PID(1.0, 1.0, sample_time=0.01)
     bumpless.reset(u0=0.5, y0=0.0, r0=0.0)
-    assert PID.batched([bumpless, PID(1.0, sample_time=0.01)]) is None
+    assert PID.stack([bumpless, PID(1.0, sample_time=0.01)]) is None
+    assert PID.stack([PID(1.0, sample_time=0.01), PID(1.0, sample_time=0.02)]) is None
 
 
 @pytest.mark.parametrize("mapping", ["thesis", "jacobian"])
-def test_the_batched_task_space_pid_is_its_members_scalar_controllers(mapping):
-    from reglab.controllers.task_space import TaskSpacePID
-
+def test_a_stack_of_task_space_pids_is_its_members_stepped_alone(mapping):
     from reglab.runner import prepare
 
     setups = [prepare("fivebar", overrides={"controller": mapping, "K2": k}) for k in (1920.0, 2400.0, 2880.0)]
-    scalar = [s.controller for s in setups]
-    for c in scalar:
-        c.reset()
-    batched = TaskSpacePID.batched([copy_of(c) for c in scalar])
-    assert batched is not None
+    alone = [s.controller for s in setups]
+    stacked = stack_of(alone)
     rng = np.random.default_rng(2)
     base = np.array([0.0, 0.25, 0.1, 0.25, 0.05, 0.4])  # elbows and tip (m), jittered around a pose
     for k in range(400):
@@ -280,26 +288,27 @@ def test_the_batched_task_space_pid_is_its_members_scalar_controllers(mapping):
         if k % 50 == 0:
             Y[0, 4:6] = Y[0, 2:4]  # the tip on an elbow: a singular matrix
         R = np.tile([0.1, 0.35], (3, 1))
-        U = batched.step_batch(0.01 * k, Y, R)
-        for j, c in enumerate(scalar):
+        U = stacked.step_batch(0.01 * k, Y, R)
+        for j, c in enumerate(alone):
             np.testing.assert_array_equal(U[j], c.step(0.01 * k, Y[j], R[j]))
-            np.testing.assert_array_equal(batched.signals_batch()[j], np.array(c.signals()))
-    # The damped inverse and the torque bound (with the integrators' back-calculation) were exercised.
-    assert all(c.damped_samples > 0 and c.saturated_samples > 0 for c in scalar)
+            np.testing.assert_array_equal(stacked.signals_batch()[j], c.signals())
+    # The damped inverse and the torque bound (with the integrators' back-calculation) were exercised, and
+    # each row of the stack counted its own.
+    assert all(c.damped_samples[0] > 0 and c.saturated_samples[0] > 0 for c in alone)
+    assert list(stacked.damped_samples) == [c.damped_samples[0] for c in alone]
+    assert list(stacked.saturated_samples) == [c.saturated_samples[0] for c in alone]
 
 
-@pytest.mark.parametrize("params", ["thesis", "qube-servo-2"])
-def test_the_batched_swing_up_supervisor_is_its_members_scalar_supervisors(params):
-    from reglab.controllers.swingup import SwingUpSupervisor
-
+@pytest.mark.parametrize(("params", "literal"), [("thesis", False), ("qube-servo-2", False), ("thesis", True)])
+def test_a_stack_of_swing_up_supervisors_is_its_members_stepped_alone(params, literal):
     from reglab.runner import prepare
 
     told = ({}, {"q_pendulum": 80.0}, {"controllerswitchvalue": 0.3, "swingup_energy": "available"})
-    scalar = [prepare("furuta", params=params, overrides=o).controller for o in told]
-    for c in scalar:
-        c.reset()
-    batched = SwingUpSupervisor.batched([copy_of(c) for c in scalar])
-    assert batched is not None
+    alone = [prepare("furuta", params=params, overrides=o).controller for o in told]
+    if literal:  # the thesis's text read literally, in every member
+        for c in alone:
+            c.swing_up.literal = True
+    stacked = stack_of(alone)
     # The outputs a swing-up meets: each member's own run, jittered; knocked over halfway, to fall and recover.
     runs = [reglab.run("furuta", params=params, overrides=o or None).trajectory.values("output") for o in told]
     n = min(len(r) for r in runs)
@@ -308,8 +317,9 @@ def test_the_batched_swing_up_supervisor_is_its_members_scalar_supervisors(param
         Y = np.stack([r[i] for r in runs]) + rng.normal(0.0, 0.02, size=(3, runs[0].shape[1]))
         if n // 2 <= i < n // 2 + 40:
             Y[:, 1] += 1.5  # rad: past the fall angle
-        U = batched.step_batch(0.005 * i, Y, np.zeros((3, 0)))
-        for j, c in enumerate(scalar):
+        U = stacked.step_batch(0.005 * i, Y, np.zeros((3, 0)))
+        for j, c in enumerate(alone):
             np.testing.assert_array_equal(U[j], c.step(0.005 * i, Y[j], np.zeros(0)))
-            np.testing.assert_array_equal(batched.signals_batch()[j], c.signals())
-    assert all(c.falls >= 1 and c.captures >= 2 for c in scalar)  # caught, fell, caught again
+            np.testing.assert_array_equal(stacked.signals_batch()[j], c.signals())
+    assert all(c.falls[0] >= 1 and c.captures[0] >= 2 for c in alone)  # caught, fell, caught again
+    assert list(stacked.falls) == [c.falls[0] for c in alone]

@@ -279,27 +279,50 @@ def test_qube_differs_from_quanser_by_the_arm_about_its_end_and_the_inertia_it_a
 
 
 # ------------------------------------------------------------------ energies
+def mujoco_energies(m, d, q, v):
+    """MuJoCo's own view of the apparatus at ``(q, v)``: its energy (its inertia tensors, the energy flag on),
+    the momentum about the vertical from its mass matrix, and the pendulum's kinetic energy from the rod's
+    body velocity: the independent side of the lab's closed-form energies."""
+    d.qpos[:], d.qvel[:] = q, v
+    mujoco.mj_forward(m, d)
+    momentum = np.empty(m.nv)
+    mujoco.mj_mulM(m, d, momentum, d.qvel)
+    rod3 = m.body("rod3").id
+    velocity = np.empty(6)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, m.site("G3").id, velocity, 0)
+    w3, v3 = velocity[:3], velocity[3:]
+    axis = d.xmat[rod3].reshape(3, 3)[:, 2]
+    spin = w3 @ axis
+    across = w3 - spin * axis
+    J3, J3_axial = m.body_inertia[rod3][0], m.body_inertia[rod3][2]
+    T3 = 0.5 * m.body_mass[rod3] * (v3 @ v3) + 0.5 * J3 * (across @ across) + 0.5 * J3_axial * spin**2
+    return float(d.energy.sum()), float(momentum[0]), float(T3)
+
+
 @pytest.mark.parametrize("params", SETS)
 def test_energies_from_the_state_match_mujoco_and_the_controller_model(params):
+    # The lab's derived energies are the closed-form model the swing-up uses; MuJoCo computes the same
+    # quantities its own way (its inertia tensors, mass matrix and body velocities).
     lab = lab_for(params)
     m = copy.copy(lab.model)
     m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
     d = mujoco.MjData(m)
-    d.qpos[:] = [0.0, math.pi]
-    mujoco.mj_forward(m, d)
-    hanging = float(d.energy.sum())
+    hanging, _, _ = mujoco_energies(m, d, [0.0, math.pi], [0.0, 0.0])
     free_arm = dataclasses.replace(lab.energy_model(), measure="available")
     rng = np.random.default_rng(6)
     for _ in range(20):
         q, v = rng.uniform(-math.pi, math.pi, 2), rng.uniform(-6, 6, 2)
-        d.qpos[:], d.qvel[:] = q, v
-        mujoco.mj_forward(m, d)
+        energy, momentum, pendulum_kinetic = mujoco_energies(m, d, q, v)
         _, _, T3, V3, E, H, E_available, E_pendulum = lab.energies(q, v)
-        # MuJoCo's own energy (its inertia tensors), measured from hanging at rest.
-        assert E == pytest.approx(float(d.energy.sum()) - hanging, rel=1e-12, abs=1e-15)
-        # The controller's closed-form model from the parameters.
-        potential, total, momentum, available, _ = free_arm.evaluate(np.concatenate([q, v]))
-        assert (potential, total, momentum, available) == pytest.approx((V3, E, H, E_available), rel=1e-12)
+        # MuJoCo's own energy, measured from hanging at rest; its momentum about the vertical.
+        assert E == pytest.approx(energy - hanging, rel=1e-12, abs=1e-15)
+        assert H == pytest.approx(momentum, rel=1e-12, abs=1e-15)
+        assert T3 == pytest.approx(pendulum_kinetic, rel=1e-12, abs=1e-15)
+        J0 = float(mujoco_upright_inertia(lab))
+        assert E_available == pytest.approx(E - H**2 / (2 * J0), rel=1e-12, abs=1e-15)
+        # The controller's model from the parameters is the same function of the state.
+        potential, total, h, available, _ = free_arm.evaluate(np.concatenate([q, v]))
+        assert (potential, total, h, available) == (V3, E, H, E_available)
         assert E_pendulum == pytest.approx(0.5 * lab.pendulum_pivot_inertia * v[1] ** 2 + V3, rel=1e-12)
         # (3.18d) with w3 the whole angular velocity of rod 3 counts a spin about its own
         # axis that a slender rod does not have: J3 x3^2 cos^2 x2 / 2 too much.
@@ -314,6 +337,15 @@ def test_energies_from_the_state_match_mujoco_and_the_controller_model(params):
     assert lab.energies(np.zeros(2), np.zeros(2))[3] == pytest.approx(lab.reference_energy, rel=1e-12)
     if params == "qube-servo-2":
         assert lab.reference_energy == pytest.approx(2 * 0.024 * 9.81 * 0.129 / 2, rel=1e-12)
+
+
+def mujoco_upright_inertia(lab) -> float:
+    """J0 from MuJoCo: the (arm, arm) entry of the mass matrix with the pendulum upright, kg m^2."""
+    d = mujoco.MjData(lab.model)
+    mujoco.mj_forward(lab.model, d)
+    full = np.zeros((lab.model.nv, lab.model.nv))
+    mujoco.mj_fullM(lab.model, d, full)
+    return float(full[0, 0])
 
 
 def test_frictionless_open_loop_conserves_energy_momentum_and_the_available_energy():
@@ -480,7 +512,7 @@ def test_swing_up_levels_reversals_and_guard():
     swing.step(0.0, _y(math.pi - 0.1, 0.05), r)
     assert swing.level == pytest.approx(0.2) and swing.reversals == 2
     # Above the horizontal the sign flips with cos x2.
-    swing.level = 10.0
+    swing.level[:] = 10.0  # one member: its level
     assert swing.step(0.0, _y(1.0, 0.5), r)[0] == -1.0
     # Guard: off at upperElevel (2.25 J >= 2.2), still off between the levels (2.06 J),
     # back on below lowerElevel (1.98 J < 2.0); no braking with friction to take energy out.
@@ -606,15 +638,20 @@ def test_linear_vs_nonlinear_about_hanging(params, limit):
 
 
 @pytest.mark.parametrize("params", SETS)
-def test_a_runs_energies_by_the_block_are_the_per_state_energies_to_round_off(params):
-    # The derived energies of a run come from energy_rows (float arithmetic); energies() is the per-state
-    # reference checked against MuJoCo's own energy above.  Same kinematics: they differ only in summation order.
+def test_a_runs_derived_energies_are_mujocos_at_each_sample(params):
+    # A run's derived energies, every seventh sample, against MuJoCo's own energy and momentum there.
     lab = lab_for(params)
-    X = reglab.run(lab, "swingup", duration=3.0).trajectory.values("state")
-    block = lab.energy_rows(X)
-    each = np.array([lab.energies(x[:2], x[2:4]) for x in X[::7]])
-    scale = np.abs(each).max(axis=0)
-    assert (np.abs(block[::7] - each) <= 1e-14 * scale + 1e-300).all()
+    traj = reglab.run(lab, "swingup", duration=3.0).trajectory
+    m = copy.copy(lab.model)
+    m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    d = mujoco.MjData(m)
+    hanging, _, _ = mujoco_energies(m, d, [0.0, math.pi], [0.0, 0.0])
+    X, E, H = traj.values("state"), traj["derived.E"], traj["derived.H"]
+    scale = np.abs(E).max()
+    for i in range(0, len(traj), 7):
+        energy, momentum, _ = mujoco_energies(m, d, X[i, :2], X[i, 2:4])
+        assert abs(E[i] - (energy - hanging)) <= 1e-12 * scale
+        assert abs(H[i] - momentum) <= 1e-12 * max(abs(momentum), 1e-3)
 
 
 def test_the_balance_design_reports_python_controls_continuous_lq_gain_beside_its_own():

@@ -51,6 +51,21 @@ CONTROLLERS = {
     "tanks": ["reglab.controllers:ObserverStateFeedback", "reglab.controllers:OpenLoop"],
 }
 ROOT = Path(__file__).resolve().parents[1]
+#: Columns whose values reglab 0.3 changed on purpose, by lab: ``--compare`` reports them apart.  The
+#: Furuta pendulum's derived energies come from the one closed-form model the swing-up uses too (they
+#: were MuJoCo's kinematics, equal to it to round-off, 1e-16 relative); no metric reads them.
+EXPECTED_CHANGES = {
+    "furuta": (
+        "derived.T1",
+        "derived.T2",
+        "derived.T3",
+        "derived.V3",
+        "derived.E",
+        "derived.H",
+        "derived.E_available",
+        "derived.E_pendulum",
+    ),
+}
 
 
 def digest(data: bytes) -> str:
@@ -290,11 +305,33 @@ def load(path: Path) -> dict[str, Any]:
     return json.loads(data)
 
 
+def _expected(key: str, old: Any, new: Any) -> bool:
+    """Whether entry ``key`` differs only in the columns (and their recorded series) changed on purpose."""
+    lab = key.split("/")[1] if "/" in key else ""
+    columns = EXPECTED_CHANGES.get(lab, ())
+    if not columns or not isinstance(old, dict) or not isinstance(new, dict) or set(old) != set(new):
+        return False
+    entities = {"/signals/" + c.replace(".", "/") for c in columns}
+    for sub in old:
+        a, b = old[sub], new[sub]
+        if a == b:
+            continue
+        if sub not in ("trajectory", "recording") or set(a) != set(b):
+            return False
+        allowed = columns if sub == "trajectory" else entities
+        if any(a[c] != b[c] and c not in allowed for c in a):
+            return False
+    return True
+
+
 def compare(old_path: Path, new_path: Path, common: bool = False) -> int:
     old, new = load(old_path), load(new_path)
-    differ = 0
+    differ = expected = 0
     keys = set(old) & set(new) if common else set(old) | set(new)
     for key in sorted(keys):
+        if key in old and key in new and old[key] != new[key] and _expected(key, old[key], new[key]):
+            expected += 1
+            continue
         if key not in new:
             print(f"only in {old_path.name}: {key}")
             differ += 1
@@ -309,8 +346,11 @@ def compare(old_path: Path, new_path: Path, common: bool = False) -> int:
                 print(f"differs: {key}: {', '.join(parts)}")
             else:
                 print(f"differs: {key}")
-    same = len(set(old) & set(new)) - sum(1 for k in set(old) & set(new) if old[k] != new[k])
-    print(f"{same} entries identical, {differ} differ or are missing")
+    same = len(keys & set(old) & set(new)) - sum(1 for k in keys & set(old) & set(new) if old[k] != new[k])
+    print(
+        f"{same} entries identical, {expected} differ only in the columns changed on purpose "
+        f"({', '.join(sorted(EXPECTED_CHANGES))}: see EXPECTED_CHANGES), {differ} differ otherwise or are missing"
+    )
     return 1 if differ else 0
 
 

@@ -614,6 +614,14 @@ class OneLaw:
         self.law, self.members = law, list(members)
 
     def reset(self, loop: ClosedLoop) -> None:
+        if hasattr(self.law, "reset"):
+            try:
+                self.law.reset()
+            except ReglabError:
+                raise
+            except (Exception, SystemExit) as exc:
+                for j in range(loop.size):
+                    loop.stop(j, loop.controller_failed, j, exc, 0.0, 0, "reset")
         first = loop.runs[0].connection
         self.shape = (loop.size, first.n_returned)
         self.output_index, self.reference_index = first.output_index, first.reference_index
