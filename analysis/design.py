@@ -27,9 +27,9 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 from reglab.analysis.riccati import solve_are
 
-from reglab.checks import as_matrix, real_part, sample_time
 from reglab.errors import ReglabError, RiccatiError
-from reglab.memo import memoized
+from reglab.simulation.memo import memoized
+from reglab.validation import as_matrix, real_part, sample_time
 
 __all__ = [
     "KalmanDesign",
@@ -116,7 +116,7 @@ _METHODS = ("eigenvectors", "schur")
 
 
 def _matrix(value: Any, name: str, vector: Literal["column", "row", "diag"] | None = None) -> np.ndarray:
-    """:func:`reglab.checks.as_matrix`, accepting as its real part a complex array whose imaginary part
+    """:func:`reglab.validation.as_matrix`, accepting as its real part a complex array whose imaginary part
     is zero (what ``np.linalg.eigvals`` returns for real eigenvalues); other complex arrays are refused
     with the size of their imaginary parts.
     """

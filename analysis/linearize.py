@@ -26,9 +26,9 @@ import control
 import mujoco
 import numpy as np
 
-from reglab.checks import number, sample_time
 from reglab.errors import ReglabError
-from reglab.memo import memoized
+from reglab.simulation.memo import memoized
+from reglab.validation import number, sample_time
 
 __all__ = ["OperatingPoint", "continuous_dynamics", "linearize", "linearize_discrete", "sensor_indices"]
 

@@ -41,8 +41,8 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike
 
-from reglab.checks import number, real_part
 from reglab.errors import ReglabError
+from reglab.validation import number, real_part
 
 __all__ = [
     "StepInfo",

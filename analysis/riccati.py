@@ -35,8 +35,8 @@ from typing import Any, Literal
 import numpy as np
 import scipy.linalg
 
-from reglab.checks import as_matrix
 from reglab.errors import RiccatiError
+from reglab.validation import as_matrix
 
 __all__ = ["RiccatiError", "care_residual", "is_detectable", "is_stabilizable", "solve_are"]
 
@@ -54,7 +54,7 @@ def _refuse_complex(value: Any, name: str) -> None:
 
 
 def _real_matrix(value: Any, name: str, *, vector: Literal["column", "row", "diag"] | None = None) -> np.ndarray:
-    """``value`` as a finite real 2-D float array (:func:`reglab.checks.as_matrix`), complex refused."""
+    """``value`` as a finite real 2-D float array (:func:`reglab.validation.as_matrix`), complex refused."""
     _refuse_complex(value, name)
     return as_matrix(value, name, error=RiccatiError, vector=vector)
 

@@ -10,7 +10,7 @@ with BLAS on its default thread count and on one thread, first on an idle machin
 process (as under a sweep's other worker or a parallel test run): OpenBLAS's threads then wait for a core
 on every small product.  Prints medians and the ratio unpinned/pinned.
 ``reglab.run`` pins by itself; the unpinned side calls the same function undecorated
-(``reglab.runner.run.__wrapped__``) with BLAS at the count it had when the process started.
+(``reglab.simulation.run.run.__wrapped__``) with BLAS at the count it had when the process started.
 
     python bench/bench_blas.py [--repeat 15] [--labs tanks pendulum] [--busy 0 1]
 """
@@ -28,7 +28,7 @@ import numpy as np
 import scipy.linalg
 from threadpoolctl import threadpool_limits
 
-import reglab.runner
+import reglab.simulation.run
 from reglab.threads import blas_threads
 
 
@@ -48,13 +48,13 @@ def main() -> None:
     parser.add_argument("--busy", nargs="+", type=int, default=[0, 1], help="busy processes beside the measurement")
     args = parser.parse_args()
     default = max(blas_threads())
-    unpinned_run = reglab.runner.run.__wrapped__  # type: ignore[attr-defined]
+    unpinned_run = reglab.simulation.run.run.__wrapped__  # type: ignore[attr-defined]
     A = np.random.default_rng(0).normal(size=(4, 4))
     cases: list[tuple[str, Callable[[], object], Callable[[], object]]] = [
         ("expm 4x4", lambda: scipy.linalg.expm(A), lambda: scipy.linalg.expm(A)),
     ]
     for lab in args.labs:
-        cases.append((f"run {lab}", lambda lab=lab: unpinned_run(lab), lambda lab=lab: reglab.runner.run(lab)))
+        cases.append((f"run {lab}", lambda lab=lab: unpinned_run(lab), lambda lab=lab: reglab.simulation.run.run(lab)))
     for busy in args.busy:
         spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(busy)]
         try:

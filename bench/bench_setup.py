@@ -1,8 +1,8 @@
-"""A sweep member's set-up: making its lab, its controller's design, its episode (reglab.runner.prepare).
+"""A sweep member's set-up: making its lab, its controller's design, its episode (reglab.simulation.run.prepare).
 
 Per lab, 100 members that differ only in one gain (a gain sweep: every member's design is its own), with
 BLAS on one thread as reglab runs, with and without the sweep's memo of linearizations and designs
-(:mod:`reglab.memo`); and 100 members that differ only in their seed (the lab and its design shared).
+(:mod:`reglab.simulation.memo`); and 100 members that differ only in their seed (the lab and its design shared).
 Interleaved twice, best of the two; milliseconds per member.
 
     python bench/bench_setup.py
@@ -13,8 +13,8 @@ from __future__ import annotations
 import time
 from contextlib import nullcontext
 
-from reglab.memo import design_memo
-from reglab.runner import SetupCache, prepare
+from reglab.simulation.memo import design_memo
+from reglab.simulation.run import SetupCache, prepare
 from reglab.threads import one_blas_thread
 
 GAINS = {"dc_motor": "kp", "fivebar": "K2", "pendulum": "q_theta", "tanks": "q_level", "furuta": "q_pendulum"}

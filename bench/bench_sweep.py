@@ -5,7 +5,7 @@ four tanks: Python-bound, 600 steps and 601 ticks), members are the lab's defaul
 seeds 0..B-1, and every number is rollouts per second, measured in this run:
 
 - ``sequential``: ``reglab.run(lab, seed=s)`` in a loop (one core);
-- ``engine, T threads``: :func:`reglab.engine.run_members` in this process, physics on T threads;
+- ``engine, T threads``: :func:`reglab.simulation.engine.run_members` in this process, physics on T threads;
 - ``sweep, W workers``: :func:`reglab.sweep` with W worker processes (each one physics thread);
 - ``ceiling, T threads``: ``mujoco.batch.Batch`` stepping the same models the same number of physics
   steps per tick, with constant controls and no controller: what the physics alone costs.
@@ -29,10 +29,10 @@ import mujoco.batch
 import numpy as np
 
 import reglab
-from reglab.engine import Member, run_members
-from reglab.registry import load_lab
-from reglab.runner import prepare
+from reglab.model.registry import load_lab
+from reglab.simulation.engine import Member, run_members
 from reglab.simulation.plants import MujocoSingle
+from reglab.simulation.run import prepare
 from reglab.threads import one_blas_thread
 
 

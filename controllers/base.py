@@ -70,8 +70,8 @@ import numpy as np
 from reglab.errors import ReglabError
 
 if TYPE_CHECKING:
-    from reglab.lab import Lab
-    from reglab.scenario import Scenario
+    from reglab.model.lab import Lab
+    from reglab.model.scenario import Scenario
 
 __all__ = ["Controller", "ControllerBase", "MemberLaw", "as_jsonable"]
 

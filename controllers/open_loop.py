@@ -12,8 +12,8 @@ from reglab.controllers.base import ControllerBase
 from reglab.errors import ReglabError
 
 if TYPE_CHECKING:
-    from reglab.lab import Lab
-    from reglab.scenario import Reference, Scenario
+    from reglab.model.lab import Lab
+    from reglab.model.scenario import Reference, Scenario
 
 __all__ = ["LinearPrediction", "OpenLoop"]
 
@@ -39,7 +39,7 @@ class OpenLoop(ControllerBase):
     @classmethod
     def for_lab(cls, lab: Lab, scenario: Scenario) -> Self:
         """The scenario's own schedule when it has one, else the operating point's input, held."""
-        from reglab.scenario import Reference
+        from reglab.model.scenario import Reference
 
         own = scenario.controller(lab)
         if isinstance(own, cls):

@@ -34,12 +34,12 @@ from typing import TYPE_CHECKING, Any, Self
 import numpy as np
 from reglab.controllers.base import MemberLaw, one_member
 
-from reglab.checks import number
 from reglab.errors import ReglabError
+from reglab.validation import number
 
 if TYPE_CHECKING:
-    from reglab.lab import Lab
-    from reglab.scenario import Scenario
+    from reglab.model.lab import Lab
+    from reglab.model.scenario import Scenario
 
 __all__ = ["PID"]
 

@@ -40,8 +40,8 @@ import scipy.linalg
 from reglab.analysis import LQDesign, discrete_lq, lq, sampled_cost, sampled_kalman, sampled_lq, static_prefilter, zoh
 from reglab.controllers.base import MemberLaw
 
-from reglab.checks import as_matrix
 from reglab.errors import ReglabError
+from reglab.validation import as_matrix
 
 __all__ = ["ObserverStateFeedback"]
 

@@ -76,8 +76,8 @@ from typing import Any
 import numpy as np
 from reglab.controllers.base import MemberLaw
 
-from reglab.checks import number
 from reglab.errors import ReglabError
+from reglab.validation import number
 
 __all__ = [
     "EnergySwingUp",

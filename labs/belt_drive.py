@@ -66,13 +66,13 @@ import numpy as np
 from reglab.controllers import OpenLoop
 
 from reglab.errors import ReglabError
-from reglab.lab import Lab, Variations
-from reglab.parameters import Parameters, quantity
-from reglab.physics import Physics
-from reglab.ports import InputPort, OutputPort, Port, StatePort
-from reglab.scenario import Episode, OpenLoopScenario, Reference, Scenario
-from reglab.spec import Bound, Metric, Requirement, Spec
-from reglab.trajectory import Trajectory
+from reglab.model.lab import Lab, Variations
+from reglab.model.parameters import Parameters, quantity
+from reglab.model.physics import Physics
+from reglab.model.ports import InputPort, OutputPort, Port, StatePort
+from reglab.model.scenario import Episode, OpenLoopScenario, Reference, Scenario
+from reglab.model.spec import Bound, Metric, Requirement, Spec
+from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["BeltDriveLab", "BeltDriveParameters", "BeltDrivePhysics"]
 

@@ -50,14 +50,14 @@ import numpy as np
 from reglab.analysis import overshoot, settling_time, steady_state_error
 from reglab.controllers import PID
 
-from reglab.lab import Lab, Variations
-from reglab.parameters import Parameters, choice, quantity
-from reglab.physics import Physics
-from reglab.plugins import make_dc_motor
-from reglab.ports import InputPort, OutputPort, ReferencePort, StatePort
-from reglab.scenario import Disturbance, Reference, Scenario
-from reglab.spec import Line, Metric, OvershootLimit, Requirement, SettlingBand, Spec
-from reglab.trajectory import Trajectory
+from reglab.model.lab import Lab, Variations
+from reglab.model.parameters import Parameters, choice, quantity
+from reglab.model.physics import Physics
+from reglab.model.plugins import make_dc_motor
+from reglab.model.ports import InputPort, OutputPort, ReferencePort, StatePort
+from reglab.model.scenario import Disturbance, Reference, Scenario
+from reglab.model.spec import Line, Metric, OvershootLimit, Requirement, SettlingBand, Spec
+from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["DCMotorLab", "DCMotorParameters", "DCMotorPhysics"]
 

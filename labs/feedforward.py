@@ -73,15 +73,15 @@ import numpy as np
 from reglab.analysis import observable_canonical_form, steady_state_error, step_info
 from reglab.controllers import ReferenceFeedforward, SampledBlock
 
-from reglab.checks import number
 from reglab.errors import ReglabError
-from reglab.lab import Variations
-from reglab.lti import LtiLab
-from reglab.parameters import Parameters, quantity
-from reglab.ports import InputPort, Port, ReferencePort, StatePort
-from reglab.scenario import Episode, Reference, Scenario
-from reglab.spec import Bound, Metric, OvershootLimit, Requirement, SettlingBand, Spec
-from reglab.trajectory import Trajectory
+from reglab.model.lab import Variations
+from reglab.model.lti import LtiLab
+from reglab.model.parameters import Parameters, quantity
+from reglab.model.ports import InputPort, Port, ReferencePort, StatePort
+from reglab.model.scenario import Episode, Reference, Scenario
+from reglab.model.spec import Bound, Metric, OvershootLimit, Requirement, SettlingBand, Spec
+from reglab.simulation.trajectory import Trajectory
+from reglab.validation import number
 
 __all__ = [
     "FeedforwardLab",

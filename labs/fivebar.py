@@ -166,13 +166,13 @@ import numpy as np
 from reglab.controllers.task_space import JacobianTaskSpacePID, TaskSpacePID, ThesisTaskSpacePID, closed_chain_jacobian
 
 from reglab.errors import ReglabError
-from reglab.lab import Lab, Variations
-from reglab.parameters import Parameters, choice, quantity
-from reglab.physics import Physics
-from reglab.ports import InputPort, OutputPort, Port, ReferencePort, StatePort
-from reglab.scenario import Episode, Reference, Scenario
-from reglab.spec import AfterEachStep, Bound, Metric, Requirement, Spec
-from reglab.trajectory import Trajectory
+from reglab.model.lab import Lab, Variations
+from reglab.model.parameters import Parameters, choice, quantity
+from reglab.model.physics import Physics
+from reglab.model.ports import InputPort, OutputPort, Port, ReferencePort, StatePort
+from reglab.model.scenario import Episode, Reference, Scenario
+from reglab.model.spec import AfterEachStep, Bound, Metric, Requirement, Spec
+from reglab.simulation.trajectory import Trajectory
 
 __all__ = [
     "FiveBarLab",
@@ -833,7 +833,7 @@ class FiveBarLab(Lab[FiveBarParameters]):
     def record_block(self, rec, trajectory: Trajectory, start: int, stop: int) -> None:
         import rerun as rr
 
-        from reglab.recording import FRAME_RATE
+        from reglab.recording.recorder import FRAME_RATE
 
         stride = max(1, round(1.0 / (FRAME_RATE * trajectory.sample_time)))
         rows = np.arange(start + (-start) % stride, stop, stride)

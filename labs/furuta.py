@@ -220,16 +220,16 @@ from reglab.controllers.swingup import (
     wrap_angle,
 )
 
-from reglab.comparison import comparison_scenario
 from reglab.errors import ReglabError
-from reglab.lab import Lab, Variations
-from reglab.parameters import Parameters, choice, quantity
-from reglab.physics import Physics
-from reglab.plugins import make_dc_motor
-from reglab.ports import InputPort, OutputPort, Port, StatePort
-from reglab.scenario import Disturbance, Episode, Reference, Scenario
-from reglab.spec import Bound, FinalStretch, Line, Metric, Requirement, Spec
-from reglab.trajectory import Trajectory
+from reglab.model.lab import Lab, Variations
+from reglab.model.linearity import comparison_scenario
+from reglab.model.parameters import Parameters, choice, quantity
+from reglab.model.physics import Physics
+from reglab.model.plugins import make_dc_motor
+from reglab.model.ports import InputPort, OutputPort, Port, StatePort
+from reglab.model.scenario import Disturbance, Episode, Reference, Scenario
+from reglab.model.spec import Bound, FinalStretch, Line, Metric, Requirement, Spec
+from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["FurutaLab", "FurutaParameters", "FurutaPhysics"]
 

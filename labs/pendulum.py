@@ -72,7 +72,7 @@ Scenario ``linear-vs-nonlinear`` (thesis chapter 4: how far does the linear mode
 The rod is released at rest 0.2 rad from hanging straight down, no torque,
 beside the linearization at ``hanging`` (``theta'' = -(H m g / 2 J) theta``)
 started from the same deviation, for two periods of the small-angle swing
-(:mod:`reglab.comparison`).  The report is the linearization error
+(:mod:`reglab.model.linearity`).  The report is the linearization error
 ``max |theta - theta_lin| / max |theta_lin - pi|`` against amplitude: it grows
 like ``a^2`` (the swing's period lengthens, ``sin`` has no quadratic term),
 0.69 a^2 over two periods, so the linear model stays within 10 % up to
@@ -93,15 +93,15 @@ import numpy as np
 from reglab.analysis import settling_time, steady_state_error
 from reglab.controllers import ObserverStateFeedback
 
-from reglab.comparison import comparison_scenario
 from reglab.errors import ReglabError
-from reglab.lab import Lab, Variations
-from reglab.parameters import Parameters, quantity
-from reglab.physics import Physics
-from reglab.ports import InputPort, OutputPort, ReferencePort, StatePort
-from reglab.scenario import Reference, Scenario
-from reglab.spec import Bound, Metric, Requirement, SettlingBand, Spec
-from reglab.trajectory import Trajectory
+from reglab.model.lab import Lab, Variations
+from reglab.model.linearity import comparison_scenario
+from reglab.model.parameters import Parameters, quantity
+from reglab.model.physics import Physics
+from reglab.model.ports import InputPort, OutputPort, ReferencePort, StatePort
+from reglab.model.scenario import Reference, Scenario
+from reglab.model.spec import Bound, Metric, Requirement, SettlingBand, Spec
+from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["PendulumLab", "PendulumParameters", "PendulumPhysics"]
 

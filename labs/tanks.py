@@ -77,7 +77,7 @@ square root has an infinite slope (``--set timestep=0.1``: 7e-5 m).
 
 ``linear-vs-nonlinear``
     How far from x0 the linearization (3.12) holds (thesis chapter 4;
-    :mod:`reglab.comparison`): all four levels start at ``(1 + a) x0`` with the
+    :mod:`reglab.model.linearity`): all four levels start at ``(1 + a) x0`` with the
     pumps held at u0, beside the linearized model from the same deviation.
     The error is first order in a (the square root is not symmetric about
     x0): 9e-4 at a = 0.01; the linear model stays within 10 % up to a = 1.49
@@ -102,15 +102,15 @@ import rerun as rr
 from reglab.analysis import settling_time, solve_are, steady_state_error
 from reglab.controllers import ObserverStateFeedback
 
-from reglab.comparison import comparison_scenario
 from reglab.errors import ReglabError
-from reglab.lab import Lab, Variations
-from reglab.parameters import Parameters, quantity
-from reglab.physics import Physics
-from reglab.ports import InputPort, OutputPort, Port, ReferencePort, StatePort
-from reglab.scenario import Episode, Reference, Scenario
-from reglab.spec import Line, Metric, Requirement, SettlingBand, Spec
-from reglab.trajectory import Trajectory
+from reglab.model.lab import Lab, Variations
+from reglab.model.linearity import comparison_scenario
+from reglab.model.parameters import Parameters, quantity
+from reglab.model.physics import Physics
+from reglab.model.ports import InputPort, OutputPort, Port, ReferencePort, StatePort
+from reglab.model.scenario import Episode, Reference, Scenario
+from reglab.model.spec import Line, Metric, Requirement, SettlingBand, Spec
+from reglab.simulation.trajectory import Trajectory
 
 __all__ = [
     "TanksLab",

@@ -54,14 +54,14 @@ import mujoco
 import numpy as np
 from reglab.controllers import OpenLoop
 
-from reglab.checks import number
-from reglab.lab import Lab, Variations
-from reglab.parameters import Parameters, quantity
-from reglab.physics import Physics
-from reglab.ports import InputPort, OutputPort, Port, StatePort
-from reglab.scenario import Episode, OpenLoopScenario, Reference, Scenario
-from reglab.spec import Bound, Metric, Requirement, Spec
-from reglab.trajectory import Trajectory
+from reglab.model.lab import Lab, Variations
+from reglab.model.parameters import Parameters, quantity
+from reglab.model.physics import Physics
+from reglab.model.ports import InputPort, OutputPort, Port, StatePort
+from reglab.model.scenario import Episode, OpenLoopScenario, Reference, Scenario
+from reglab.model.spec import Bound, Metric, Requirement, Spec
+from reglab.simulation.trajectory import Trajectory
+from reglab.validation import number
 
 __all__ = ["DelayedCoupling", "TwoMassesLab", "TwoMassesParameters", "TwoMassesPhysics", "delayed_coupling"]
 

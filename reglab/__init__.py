@@ -37,14 +37,14 @@ from reglab.errors import ControllerError, DivergenceError, ReglabError, Riccati
 # The rest is imported when first used: `import reglab` (and the command line's start) stays quick, and
 # a Ctrl-C while MuJoCo loads reaches the command line's handler instead of a traceback.
 _LAZY = {
-    "make_environment": "reglab.env",
-    "Lab": "reglab.lab",
-    **dict.fromkeys(("Parameters", "choice", "quantity"), "reglab.parameters"),
-    **dict.fromkeys(("InputPort", "OutputPort", "Port", "Ports", "ReferencePort", "StatePort"), "reglab.ports"),
-    **dict.fromkeys(("lab_class", "lab_names", "load_lab"), "reglab.registry"),
-    **dict.fromkeys(("RunResult", "run", "simulate"), "reglab.runner"),
-    **dict.fromkeys(("SweepResult", "sweep"), "reglab.sweeps"),
-    **dict.fromkeys(("Disturbance", "Episode", "Reference", "Scenario"), "reglab.scenario"),
+    "make_environment": "reglab.simulation.env",
+    "Lab": "reglab.model.lab",
+    **dict.fromkeys(("Parameters", "choice", "quantity"), "reglab.model.parameters"),
+    **dict.fromkeys(("InputPort", "OutputPort", "Port", "Ports", "ReferencePort", "StatePort"), "reglab.model.ports"),
+    **dict.fromkeys(("lab_class", "lab_names", "load_lab"), "reglab.model.registry"),
+    **dict.fromkeys(("RunResult", "run", "simulate"), "reglab.simulation.run"),
+    **dict.fromkeys(("SweepResult", "sweep"), "reglab.sweeps.sweep"),
+    **dict.fromkeys(("Disturbance", "Episode", "Reference", "Scenario"), "reglab.model.scenario"),
     **dict.fromkeys(
         (
             "AfterEachStep",
@@ -58,21 +58,19 @@ _LAZY = {
             "Spec",
             "SpecRow",
         ),
-        "reglab.spec",
+        "reglab.model.spec",
     ),
-    "Trajectory": "reglab.trajectory",
+    "Trajectory": "reglab.simulation.trajectory",
 }
 _SUBPACKAGES = ("analysis", "controllers", "labs")
 
 if TYPE_CHECKING:
-    from reglab.env import make_environment
-    from reglab.lab import Lab
-    from reglab.parameters import Parameters, choice, quantity
-    from reglab.ports import InputPort, OutputPort, Port, Ports, ReferencePort, StatePort
-    from reglab.registry import lab_class, lab_names, load_lab
-    from reglab.runner import RunResult, run, simulate
-    from reglab.scenario import Disturbance, Episode, Reference, Scenario
-    from reglab.spec import (
+    from reglab.model.lab import Lab
+    from reglab.model.parameters import Parameters, choice, quantity
+    from reglab.model.ports import InputPort, OutputPort, Port, Ports, ReferencePort, StatePort
+    from reglab.model.registry import lab_class, lab_names, load_lab
+    from reglab.model.scenario import Disturbance, Episode, Reference, Scenario
+    from reglab.model.spec import (
         AfterEachStep,
         Bound,
         FinalStretch,
@@ -84,8 +82,10 @@ if TYPE_CHECKING:
         Spec,
         SpecRow,
     )
-    from reglab.sweeps import SweepResult, sweep
-    from reglab.trajectory import Trajectory
+    from reglab.simulation.env import make_environment
+    from reglab.simulation.run import RunResult, run, simulate
+    from reglab.simulation.trajectory import Trajectory
+    from reglab.sweeps.sweep import SweepResult, sweep
 
 
 def __getattr__(name: str) -> Any:

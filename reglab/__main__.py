@@ -1,5 +1,5 @@
 """``python -m reglab`` is the ``reglab`` command."""
 
-from reglab.cli import entry
+from reglab.cli.commands import entry
 
 entry()

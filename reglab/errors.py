@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from reglab.trajectory import Trajectory
+    from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["ControllerError", "DivergenceError", "ReglabError", "RiccatiError", "code_location"]
 

@@ -7,7 +7,7 @@ import functools
 import pytest
 
 import reglab
-from reglab.cli import main
+from reglab.cli.commands import main
 
 
 @functools.cache

@@ -25,7 +25,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 import reglab
-from reglab.cli import _parser, main
+from reglab.cli.commands import _parser, main
 
 #: Controllers that misbehave, one per class, in one file of the scratch folder.
 CONTROLLERS = textwrap.dedent("""
@@ -361,13 +361,13 @@ def test_every_command_is_in_the_catalogue():
 
 
 def test_an_interrupted_start_exits_130_without_a_traceback(monkeypatch, capsys):
-    import reglab.cli as cli
-    import reglab.registry
+    import reglab.cli.commands as cli
+    import reglab.model.registry
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt  # Ctrl-C while the lab's model loads
 
-    monkeypatch.setattr(reglab.registry, "load_lab", interrupted)
+    monkeypatch.setattr(reglab.model.registry, "load_lab", interrupted)
     assert cli.main(["run", "pendulum", "--no-record"]) == 130
     monkeypatch.setattr(cli, "main", lambda argv=None: (_ for _ in ()).throw(KeyboardInterrupt()))
     with pytest.raises(SystemExit) as exit:
@@ -466,10 +466,10 @@ API = [
     ("settling_time([], [])", _analysis("settling_time", [], [], 1.0), "at least 2"),
     ("settling_time(t, y) lengths", _analysis("settling_time", np.arange(5.0), np.zeros(4), 1.0), "same length"),
     ("solve_are(complex A)", _analysis("solve_are", [[1j]], [[1.0]], [[1.0]], [[1.0]], [[1.0]]), "real matrix"),
-    ("as_matrix(None)", lambda: __import__("reglab.checks").checks.as_matrix(None, "Q1"), "got None"),
+    ("as_matrix(None)", lambda: __import__("reglab.validation").validation.as_matrix(None, "Q1"), "got None"),
     (
         "as_matrix(ragged)",
-        lambda: __import__("reglab.checks").checks.as_matrix([[1.0, 0.0], [1.0]], "Mr"),
+        lambda: __import__("reglab.validation").validation.as_matrix([[1.0, 0.0], [1.0]], "Mr"),
         "Mr must be a real matrix; got list",
     ),
 ]

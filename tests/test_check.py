@@ -9,8 +9,8 @@ from typing import ClassVar
 import pytest
 
 import reglab
-from reglab.check import check, draw_variations
-from reglab.cli import main
+from reglab.cli.commands import main
+from reglab.teaching.check import check, draw_variations
 
 
 class Spy:
@@ -147,7 +147,7 @@ def test_the_variation_to_repeat_is_the_worst_of_the_first_failing_row():
 
 @pytest.mark.parametrize("lab", ["tanks", "furuta"])
 def test_check_on_the_engine_is_check_one_run_after_another(lab):
-    # By name, the variations run in lock-step (reglab.engine); given as an object, one reglab.run each.
+    # By name, the variations run in lock-step (reglab.simulation.engine); given as an object, one reglab.run each.
     engine = check(lab, variations=3, seed=4)
     alone = check(reglab.load_lab(lab), variations=3, seed=4)
     assert engine.outcomes == alone.outcomes

@@ -14,7 +14,7 @@ from conftest import cli
 
 import reglab
 from reglab import Lab, Reference, Requirement, Scenario, Spec
-from reglab.cli import main
+from reglab.cli.commands import main
 
 BROKEN_XML = "<mujoco><worldbody><body name='b'><joint type='hinge'/><geom size='-1'/></body></worldbody></mujoco>"
 
@@ -42,7 +42,7 @@ def broken_lab(monkeypatch, tmp_path):
     path = tmp_path / "broken.xml"
     path.write_text(BROKEN_XML)
     monkeypatch.setattr(BrokenLab, "mjcf", str(path))
-    monkeypatch.setitem(reglab.registry.LABS, "broken", "test_cli:BrokenLab")
+    monkeypatch.setitem(reglab.model.registry.LABS, "broken", "test_cli:BrokenLab")
 
 
 def test_list(capsys):

@@ -11,8 +11,8 @@ import pytest
 from rerun.chunk import RrdReader
 
 import reglab
-from reglab.cli import main
-from reglab.compare import compare
+from reglab.cli.commands import main
+from reglab.teaching.compare import compare
 
 SOLUTION = Path(__file__).parent / "solutions" / "pendulum" / "observer.py"
 THEIRS = f"{SOLUTION}:MyObserverFeedback"

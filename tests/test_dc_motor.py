@@ -70,7 +70,7 @@ def test_integral_action_rejects_the_load():
 
 
 def test_cli_runs_the_native_motor(capsys):
-    from reglab.cli import main
+    from reglab.cli.commands import main
 
     code = main(["run", "dc_motor", "--set", "motor=native", "--json", "--no-record"])
     import json

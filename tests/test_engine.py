@@ -1,4 +1,4 @@
-"""The lock-step engine (reglab.engine): each member is, bit for bit, the single run with its settings.
+"""The lock-step engine (reglab.simulation.engine): each member is, bit for bit, the single run with its settings.
 
 The reference is :func:`reglab.run` with the member's overrides, true plant, initial states and seed.  The
 members are drawn as ``reglab check`` draws its variations (the lab's declared plant spread, initial-state
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import reglab
-from reglab.check import draw_variations
-from reglab.engine import Member, run_members
-from reglab.registry import lab_names, load_lab
+from reglab.model.registry import lab_names, load_lab
+from reglab.simulation.engine import Member, run_members
+from reglab.teaching.check import draw_variations
 
 MUJOCO_LABS = [name for name in lab_names() if load_lab(name).model is not None]
 # Per lab, a parameter the controller is told (a design or a scenario change) and two values for it.
@@ -167,7 +167,7 @@ def test_a_diverging_member_is_flagged_with_the_single_runs_message():
         ({"controller": object()}, "each member gets its own"),
         ({"nthread": -1}, "nthread must be an integer >= 0"),
         ({"chunk": 0}, "chunk must be an integer >= 1"),
-        ({"members": [{"seed": 1}]}, "reglab.engine.Member"),
+        ({"members": [{"seed": 1}]}, "reglab.simulation.engine.Member"),
     ],
 )
 def test_bad_arguments_are_refused_by_name(kwargs, words):
@@ -220,7 +220,7 @@ def stack_of(controllers):
 def test_a_stack_of_observers_is_its_members_stepped_alone():
     from reglab.controllers.state_feedback import ObserverStateFeedback
 
-    from reglab.runner import prepare
+    from reglab.simulation.run import prepare
 
     # Three tanks controllers with integral action (and its anti-windup), for different weights; clamped inputs.
     setups = [prepare("tanks", "integral", overrides={"q_level": q}) for q in (300.0, 1000.0, 3000.0)]
@@ -276,7 +276,7 @@ def test_a_stack_of_pids_is_its_members_stepped_alone():
 
 @pytest.mark.parametrize("mapping", ["thesis", "jacobian"])
 def test_a_stack_of_task_space_pids_is_its_members_stepped_alone(mapping):
-    from reglab.runner import prepare
+    from reglab.simulation.run import prepare
 
     setups = [prepare("fivebar", overrides={"controller": mapping, "K2": k}) for k in (1920.0, 2400.0, 2880.0)]
     alone = [s.controller for s in setups]
@@ -301,7 +301,7 @@ def test_a_stack_of_task_space_pids_is_its_members_stepped_alone(mapping):
 
 @pytest.mark.parametrize(("params", "literal"), [("thesis", False), ("qube-servo-2", False), ("thesis", True)])
 def test_a_stack_of_swing_up_supervisors_is_its_members_stepped_alone(params, literal):
-    from reglab.runner import prepare
+    from reglab.simulation.run import prepare
 
     told = ({}, {"q_pendulum": 80.0}, {"controllerswitchvalue": 0.3, "swingup_energy": "available"})
     alone = [prepare("furuta", params=params, overrides=o).controller for o in told]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import reglab
-from reglab.env import make_environment
+from reglab.simulation.env import make_environment
 
 
 def test_one_episode_balances_through_dm_env():

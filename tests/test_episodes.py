@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import reglab
-from reglab.env import make_environment
+from reglab.simulation.env import make_environment
 
 # Labs whose runs carry state between blocks (derived signals, the comparison's sweep).
 STATEFUL = [

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from reglab.cli import main
+from reglab.cli.commands import main
 
 ROOT = Path(__file__).resolve().parents[1]
 EXERCISES = ROOT / "exercises"

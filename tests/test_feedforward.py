@@ -20,7 +20,7 @@ from reglab.labs.feedforward import STEP_TIME, FeedforwardLab, naive_feedforward
 from rerun.chunk import RrdReader
 
 import reglab
-from reglab.env import make_environment
+from reglab.simulation.env import make_environment
 from reglab.simulation.plants import LtiPlants
 
 s = control.tf("s")

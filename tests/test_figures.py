@@ -10,8 +10,8 @@ import pytest
 from matplotlib.image import imread
 from reglab.analysis import lti_step_info
 
-from reglab.cli import main
-from reglab.figures import FIGURES
+from reglab.cli.commands import main
+from reglab.plots.figures import FIGURES
 
 PNG = b"\x89PNG\r\n\x1a\n"
 THESIS = {"3.4", "3.5", "3.9", "3.12", "3.13", "3.19-3.20"}  # the list, and the arm's reach
@@ -51,7 +51,7 @@ def test_the_pid_figure_quotes_the_overshoot_the_continuous_loop_has(capsys, tmp
 
 
 def test_the_observer_figure_is_python_controls_frequency_response():
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     lab = load_lab("tanks")
     ctrl = lab.default_controller(lab.scenario(None))

@@ -478,7 +478,7 @@ def test_start_must_close_the_loop():
 
 
 def test_command_line_refuses_a_target_outside_the_workspace(capsys, tmp_path):
-    from reglab.cli import main
+    from reglab.cli.commands import main
 
     out = tmp_path / "never.rrd"
     code = main(["run", "fivebar", "--set", "target_x=2.5", "--out", str(out)])

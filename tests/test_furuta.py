@@ -656,7 +656,7 @@ def test_a_runs_derived_energies_are_mujocos_at_each_sample(params):
 
 def test_the_balance_design_reports_python_controls_continuous_lq_gain_beside_its_own():
     # The continuous gain is a comparison, made when the design is asked for: python-control's lqr.
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     lab = load_lab("furuta")
     p = lab.params

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from reglab.cli import main
+from reglab.cli.commands import main
 
 SUBMISSIONS = Path(__file__).resolve().parent / "data" / "submissions"
 

@@ -33,7 +33,13 @@ def test_a_wheel_installs_one_namespace(installed):
     top = {p.name for p in installed.iterdir() if not p.name.endswith(".dist-info") and p.name != "bin"}
     assert top == {"reglab"}, top
     package = installed / "reglab"
-    for module in ("labs/pendulum.py", "controllers/pid.py", "analysis/design.py", "runner.py", "cli.py"):
+    for module in (
+        "labs/pendulum.py",
+        "controllers/pid.py",
+        "analysis/design.py",
+        "simulation/loop.py",
+        "cli/commands.py",
+    ):
         assert (package / module).is_file(), module
     assert (package / "_assets" / "mjcf" / "pendulum.xml").is_file()
     assert (package / "libreglab_plugins.so").is_file()
@@ -47,12 +53,12 @@ def test_the_installed_copy_finds_its_mjcf_and_plugins(installed, tmp_path):
         import sys
         sys.meta_path[:] = [f for f in sys.meta_path if "ScikitBuild" not in type(f).__name__]
         sys.path[:] = [p for p in sys.path if p.rstrip("/") not in {hidden!r}]
-        import reglab, reglab.assets, reglab.plugins
+        import reglab, reglab.model.assets, reglab.model.plugins
         lab = reglab.load_lab("pendulum")
         tanks = reglab.load_lab("tanks")  # compiles only with the plugin library loaded
         print(reglab.__file__)
-        print(reglab.assets.mjcf_dir())
-        print(reglab.plugins.load_plugins())
+        print(reglab.model.assets.mjcf_dir())
+        print(reglab.model.plugins.load_plugins())
         print(lab.model.nbody, tanks.model.na)
         for name in {GENERIC!r}:
             try:

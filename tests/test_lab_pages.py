@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from reglab.docs import BEGIN, END, lab_tables, update_page
-from reglab.registry import lab_names, load_lab
+from reglab.model.registry import lab_names, load_lab
+from reglab.teaching.pages import BEGIN, END, lab_tables, update_page
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = ROOT / "docs" / "labs"
@@ -21,7 +21,9 @@ def test_each_lab_has_a_page_whose_tables_are_the_codes(name):
     text = page.read_text(encoding="utf-8")
     assert text.count(BEGIN) == 1 and text.count(END) == 1
     block = text[text.index(BEGIN) : text.index(END) + len(END)]
-    assert block == lab_tables(load_lab(name)), f"docs/labs/{name}.md is stale: run python -m reglab.docs docs/labs"
+    assert block == lab_tables(load_lab(name)), (
+        f"docs/labs/{name}.md is stale: run python -m reglab.teaching.pages docs/labs"
+    )
 
 
 @pytest.mark.parametrize("name", lab_names())

@@ -20,8 +20,8 @@ from reglab.labs.two_masses import TwoMassesLab
 from rerun.chunk import RrdReader
 
 import reglab
-from reglab.cli import main
-from reglab.comparison import comparison_scenario, error_sweep, free_responses
+from reglab.cli.commands import main
+from reglab.model.linearity import comparison_scenario, error_sweep, free_responses
 
 OMEGA0 = math.sqrt(0.75)  # thesis set: H m g / (2 J) = 0.75 1/s^2
 HORIZON = 2 * 2 * math.pi / OMEGA0  # two small-angle periods, 14.51 s

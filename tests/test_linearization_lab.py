@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 import reglab
-from reglab.cli import main
+from reglab.cli.commands import main
 
 #: Every registered lab with a MuJoCo model (an LTI lab's linearize is its plant: tests/test_feedforward.py).
-NAMES = [name for name in reglab.registry.LABS if reglab.load_lab(name).model is not None]
+NAMES = [name for name in reglab.model.registry.LABS if reglab.load_lab(name).model is not None]
 
 
 def linearize(capsys, *argv) -> dict:

@@ -233,7 +233,7 @@ def test_fast_mode_by_spread_on_a_hand_made_system():
 
 
 def test_fivebar_constraint_modes(capsys):
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     code, out, _ = cli(capsys, "linearize", "fivebar", "--at", "start", "--json")
     assert code == 0

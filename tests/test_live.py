@@ -16,9 +16,9 @@ from pathlib import Path
 import pytest
 from rerun.chunk import RrdReader
 
-from reglab.cli import main
+from reglab.cli.commands import main
 from reglab.errors import ReglabError
-from reglab.live import viewer_address, wait_for_viewer
+from reglab.recording.live import viewer_address, wait_for_viewer
 
 RERUN = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
 
@@ -109,10 +109,10 @@ def test_view_starts_a_viewer_and_streams_to_it(tmp_path, monkeypatch, capsys):
         started.append(ViewerServer(tmp_path, port))
 
     monkeypatch.setattr(rerun, "spawn", spawn)
-    monkeypatch.setattr("reglab.live.DEFAULT_PORT", free_port())
-    import reglab.live
+    monkeypatch.setattr("reglab.recording.live.DEFAULT_PORT", free_port())
+    import reglab.recording.live
 
-    monkeypatch.setattr(reglab.live.spawn_viewer, "__defaults__", (reglab.live.DEFAULT_PORT,))
+    monkeypatch.setattr(reglab.recording.live.spawn_viewer, "__defaults__", (reglab.recording.live.DEFAULT_PORT,))
     monkeypatch.chdir(tmp_path)
     try:
         status = main(["run", "pendulum", "--view", "--no-record"])

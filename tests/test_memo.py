@@ -1,12 +1,12 @@
-"""reglab.memo: a sweep's designs and linearizations are computed once per distinct input, and only then."""
+"""reglab.simulation.memo: a sweep's designs and linearizations are computed once per distinct input, and only then."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from reglab.engine import Member, run_members
-from reglab.memo import design_memo, memoized
+from reglab.simulation.engine import Member, run_members
+from reglab.simulation.memo import design_memo, memoized
 
 calls: list[tuple] = []
 
@@ -75,7 +75,7 @@ def model_bytes(model) -> bytes:
 
 
 def test_a_sweep_compiles_a_model_once_per_value_of_the_parameters_it_is_made_from():
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     with design_memo() as store:
         gains = [load_lab("pendulum", None, {"q_theta": q}) for q in (500.0, 1000.0)]  # not in the model
@@ -91,7 +91,7 @@ def test_a_sweep_compiles_a_model_once_per_value_of_the_parameters_it_is_made_fr
 
 def test_each_path_through_a_labs_model_edit_is_told_apart():
     # The Furuta's drive changes which parameters its model is made from (the motor's only with a motor).
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     with design_memo():
         labs = [load_lab("furuta", s, o) for s in ("thesis", "qube-servo-2") for o in ({}, {"motor_resistance": 9.0})]
@@ -105,7 +105,7 @@ def test_each_path_through_a_labs_model_edit_is_told_apart():
 def test_labs_whose_definitions_read_none_of_their_differences_share_one():
     # The pendulum's ports and scenarios are made from its plant parameters; an LQ weight only reaches
     # the controller's design, later.
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     with design_memo():
         gains = [load_lab("pendulum", None, {"q_theta": q}) for q in (500.0, 1000.0)]
@@ -134,7 +134,7 @@ def test_labs_whose_definitions_read_none_of_their_differences_share_one():
 def test_a_parameters_method_counts_as_reading_every_parameter():
     from reglab.labs.tanks import TanksParameters
 
-    from reglab.memo import ReadRecorder
+    from reglab.simulation.memo import ReadRecorder
 
     recorder = ReadRecorder(TanksParameters())
     assert recorder.A1 > 0
@@ -148,7 +148,7 @@ def test_a_parameters_method_counts_as_reading_every_parameter():
 
 
 def test_labs_sharing_a_definition_share_its_linearization_each_with_its_own_copy():
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     with design_memo() as store:
         first, second = (load_lab("tanks", None, {"q_level": q}) for q in (1.0, 2.0))

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import reglab
-from reglab.assets import mjcf_path
-from reglab.plugins import load_plugins
+from reglab.model.assets import mjcf_path
+from reglab.model.plugins import load_plugins
 
 MUJOCO_LABS = [name for name in reglab.lab_names() if reglab.lab_class(name).mjcf]
 FIELDS = (

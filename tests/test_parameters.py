@@ -10,7 +10,7 @@ import pytest
 from reglab.labs.pendulum import PendulumLab, PendulumParameters
 
 import reglab
-from reglab.parameters import GROUPS
+from reglab.model.parameters import GROUPS
 
 
 def test_parameters_are_typed_frozen_and_read_by_name():

@@ -1,4 +1,4 @@
-"""Plots of a run (reglab.plot, reglab run --plot, reglab plot): the recording's panels and guides, on paper."""
+"""Plots of a run (reglab.plots.run, reglab run --plot, reglab plot): the recording's panels and guides, on paper."""
 
 from __future__ import annotations
 
@@ -16,10 +16,10 @@ from matplotlib.image import imread
 
 import reglab
 from reglab import ReglabError
-from reglab.plot import DPI, WIDTH, check_plot_path, plot_guides, plot_panels, plot_run, run_figure
-from reglab.registry import lab_names, load_lab
-from reglab.runner import RunResult
-from reglab.trajectory import Trajectory
+from reglab.model.registry import lab_names, load_lab
+from reglab.plots.run import DPI, WIDTH, check_plot_path, plot_guides, plot_panels, plot_run, run_figure
+from reglab.simulation.run import RunResult
+from reglab.simulation.trajectory import Trajectory
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -250,7 +250,7 @@ def test_a_bad_plot_path_is_refused_before_anything_runs(capsys, tmp_path, monke
     def no_run(*args, **kwargs):
         raise AssertionError("simulated despite a bad plot path")
 
-    monkeypatch.setattr(reglab.runner, "run", no_run)
+    monkeypatch.setattr(reglab.simulation.run, "run", no_run)
     option = "--plot" if command == "run" else "--out"
     start = time.perf_counter()
     code, out, err = cli(capsys, command, "pendulum", option, path)

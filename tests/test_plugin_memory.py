@@ -28,8 +28,8 @@ import numpy as np
 import pytest
 from mujoco import rollout
 
-import reglab.assets
-import reglab.plugins
+import reglab.model.assets
+import reglab.model.plugins
 
 ROOT = Path(__file__).resolve().parents[1]
 PLUGINS = ("tanks", "dc_motor")
@@ -42,10 +42,10 @@ def small_model(name: str) -> mujoco.MjModel:
 
     The arena only makes each new mjData cheaper; the plugins neither use it nor care.
     """
-    reglab.plugins.load_plugins()
-    spec = mujoco.MjSpec.from_file(str(reglab.assets.mjcf_path(f"{name}.xml")))
+    reglab.model.plugins.load_plugins()
+    spec = mujoco.MjSpec.from_file(str(reglab.model.assets.mjcf_path(f"{name}.xml")))
     if name == "dc_motor":
-        reglab.plugins.make_dc_motor(spec, "motor", resistance=1.0, inductance=0.5, motorconst=0.01)
+        reglab.model.plugins.make_dc_motor(spec, "motor", resistance=1.0, inductance=0.5, motorconst=0.01)
     spec.memory = 1 << 16
     return spec.compile()
 
@@ -279,10 +279,10 @@ def test_out_of_memory_fails_cleanly_naming_the_plugin(tmp_path):
     )
     probe = textwrap.dedent(f"""
         import mujoco
-        import reglab.plugins
-        reglab.plugins.load_plugins()
+        import reglab.model.plugins
+        reglab.model.plugins.load_plugins()
         try:
-            mujoco.MjModel.from_xml_path({str(reglab.assets.mjcf_path("tanks.xml"))!r})
+            mujoco.MjModel.from_xml_path({str(reglab.model.assets.mjcf_path("tanks.xml"))!r})
             print("COMPILED")
         except ValueError as exc:
             print("REFUSED:", " / ".join(str(exc).splitlines()))

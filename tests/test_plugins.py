@@ -18,8 +18,8 @@ from reglab.labs.dc_motor import DCMotorLab
 from reglab.labs.tanks import TanksLab, tank_dynamics
 
 import reglab
-import reglab.plugins
-from reglab.lab import compiler_message
+import reglab.model.plugins
+from reglab.model.lab import compiler_message
 from reglab.simulation.plants import MujocoSingle
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,7 +105,7 @@ def test_control_is_clamped_to_ctrlrange():
 def test_delay_is_honoured(integrator):
     # delay = 2 s on both pumps (20 steps of 0.1 s), the buffer pre-filled with u0, then a pump step at t = 0.
     lab = TanksLab("thesis", {"timestep": 0.1})
-    spec = mujoco.MjSpec.from_file(str(reglab.assets.mjcf_path("tanks.xml")))
+    spec = mujoco.MjSpec.from_file(str(reglab.model.assets.mjcf_path("tanks.xml")))
     spec.option.timestep = 0.1
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator}")
     for name in ("pump1", "pump2"):
@@ -165,7 +165,7 @@ def test_copy_is_independent_and_rollout_matches_mj_step():
 
 
 def _with_config(key, value):
-    spec = mujoco.MjSpec.from_file(str(reglab.assets.mjcf_path("tanks.xml")))
+    spec = mujoco.MjSpec.from_file(str(reglab.model.assets.mjcf_path("tanks.xml")))
     config = dict(spec.plugins[0].config)
     if value is None:
         del config[key]
@@ -194,7 +194,7 @@ def test_fourtank_config_is_validated_at_compile_time(edit, message):
 
 
 def test_fourtank_actdim_is_validated():
-    spec = mujoco.MjSpec.from_file(str(reglab.assets.mjcf_path("tanks.xml")))
+    spec = mujoco.MjSpec.from_file(str(reglab.model.assets.mjcf_path("tanks.xml")))
     spec.actuator("pump1").actdim = 1
     spec.delete(spec.key("x0"))  # its four levels would not fit three act entries either
     with pytest.raises(ValueError) as info:
@@ -204,9 +204,9 @@ def test_fourtank_actdim_is_validated():
 
 def _dc_motor_spec() -> mujoco.MjSpec:
     """The DC motor's MJCF with its motor made the plugin (as the lab does), not yet compiled."""
-    reglab.plugins.load_plugins()
-    spec = mujoco.MjSpec.from_file(str(reglab.assets.mjcf_path("dc_motor.xml")))
-    reglab.plugins.make_dc_motor(spec, "motor", resistance=1.0, inductance=0.5, motorconst=0.01)
+    reglab.model.plugins.load_plugins()
+    spec = mujoco.MjSpec.from_file(str(reglab.model.assets.mjcf_path("dc_motor.xml")))
+    reglab.model.plugins.make_dc_motor(spec, "motor", resistance=1.0, inductance=0.5, motorconst=0.01)
     return spec
 
 
@@ -286,10 +286,10 @@ def test_dc_motor_plugin_native_and_analytic_agree_with_their_orders():
 
 
 def test_missing_library_says_how_to_build_it(monkeypatch, tmp_path):
-    monkeypatch.setattr(reglab.plugins, "_loaded", None)
-    monkeypatch.setattr(reglab.plugins, "_candidates", lambda: [tmp_path / reglab.plugins.LIBRARY_NAME])
+    monkeypatch.setattr(reglab.model.plugins, "_loaded", None)
+    monkeypatch.setattr(reglab.model.plugins, "_candidates", lambda: [tmp_path / reglab.model.plugins.LIBRARY_NAME])
     with pytest.raises(reglab.ReglabError, match=r"are not built; build them by installing reglab .*pip install -e \."):
-        reglab.plugins.load_plugins()
+        reglab.model.plugins.load_plugins()
 
 
 def test_a_library_built_for_another_mujoco_is_refused(tmp_path):
@@ -316,9 +316,9 @@ def test_a_library_built_for_another_mujoco_is_refused(tmp_path):
     )
     probe = textwrap.dedent(f"""
         import ctypes, mujoco, sys
-        import reglab.plugins
+        import reglab.model.plugins
         try:
-            reglab.plugins.load_plugins()
+            reglab.model.plugins.load_plugins()
         except Exception as exc:
             print("PYTHON:", exc)
         # Loaded behind the loader's back, the library itself registers nothing.
@@ -362,9 +362,9 @@ def test_dcmotor_clamps_to_the_supply_and_copies_cleanly():
 
 
 def test_make_dc_motor_refuses_an_unknown_kind():
-    spec = mujoco.MjSpec.from_file(str(reglab.assets.mjcf_path("dc_motor.xml")))
+    spec = mujoco.MjSpec.from_file(str(reglab.model.assets.mjcf_path("dc_motor.xml")))
     with pytest.raises(reglab.ReglabError, match="a DC motor is 'plugin' or 'native'; got 'steam'"):
-        reglab.plugins.make_dc_motor(spec, "motor", resistance=1.0, inductance=0.5, motorconst=0.01, kind="steam")
+        reglab.model.plugins.make_dc_motor(spec, "motor", resistance=1.0, inductance=0.5, motorconst=0.01, kind="steam")
 
 
 def _trajectory(model, d, controls):

@@ -13,9 +13,9 @@ from reglab.labs.furuta import FurutaLab
 from reglab.labs.pendulum import PendulumLab
 
 import reglab
-from reglab.assets import mjcf_dir
-from reglab.cli import main
-from reglab.ports import InputPort
+from reglab.cli.commands import main
+from reglab.model.assets import mjcf_dir
+from reglab.model.ports import InputPort
 
 MJCF = Path(mjcf_dir())
 

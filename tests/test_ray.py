@@ -7,7 +7,7 @@ import sys
 import pytest
 
 import reglab
-from reglab.sweeps import sweep
+from reglab.sweeps.sweep import sweep
 
 ray = pytest.importorskip("ray", reason="the reglab[ray] extra is not installed")
 

@@ -49,7 +49,7 @@ def test_readme_commands_exist():
 def test_the_readmes_first_sweep_runs_as_written(tmp_path, monkeypatch, capsys):
     import shlex
 
-    from reglab.cli import main
+    from reglab.cli.commands import main
 
     block = text_after("## Sweeps")
     line = next(line for line in block.splitlines() if line.startswith("reglab sweep dc_motor"))

@@ -16,8 +16,8 @@ import pytest
 from rerun.chunk import RrdReader
 
 import reglab
-from reglab.recording import body_entity
-from reglab.runner import FLUSH_EVERY
+from reglab.recording.recorder import body_entity
+from reglab.simulation.run import FLUSH_EVERY
 
 
 def rows_per_entity(path) -> collections.Counter:

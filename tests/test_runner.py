@@ -282,8 +282,8 @@ def test_each_sample_is_raw_mujocos_state_and_sensors_at_that_instant(lab_name, 
     # (or states) computes nothing after a step; the five-bar's tip sensors need positions (mj_step1).
     import mujoco
 
-    from reglab.engine import output_map
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
+    from reglab.simulation.engine import output_map
     from reglab.simulation.plants import output_stage
 
     lab = load_lab(lab_name)

@@ -11,9 +11,9 @@ import pyarrow.parquet as pq
 import pytest
 
 import reglab
-from reglab.cli import main
-from reglab.registry import lab_names, load_lab
-from reglab.sweeps import CONFIRM_ABOVE, sweep
+from reglab.cli.commands import main
+from reglab.model.registry import lab_names, load_lab
+from reglab.sweeps.sweep import CONFIRM_ABOVE, sweep
 
 MUJOCO_LABS = [name for name in lab_names() if load_lab(name).model is not None]
 # Per lab, a controller or scenario parameter to sweep on a grid of two values (kept cheap: two members).

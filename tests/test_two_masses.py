@@ -12,7 +12,7 @@ from reglab.analysis import ReglabError
 from reglab.labs.two_masses import TwoMassesLab, delayed_coupling
 
 import reglab
-from reglab.cli import main
+from reglab.cli.commands import main
 
 # The default parameters, typed in: m1 = 1 kg, m2 = 2 kg, K = 100 N/m, L = 0.5 m, F = 10 N for 1 s.
 M1, M2, K, L, F0 = 1.0, 2.0, 100.0, 0.5, 10.0

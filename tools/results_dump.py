@@ -5,7 +5,7 @@ fits the lab, and with gains and true plants changed); the dump holds each run's
 hex floats), spec rows, verdict, its ``--json`` object, a hash of every trajectory column, and for one
 run per scenario a hash of the recording's data.  Checks, sweeps, the dm_env environments, the
 linearizations and the command line's JSON outputs are dumped too.  Only public entry points are
-used (``reglab.run``, ``reglab.check``, ``reglab.sweep``, ``reglab.make_environment``, the ``reglab``
+used (``reglab.run``, ``reglab.teaching.check``, ``reglab.sweep``, ``reglab.make_environment``, the ``reglab``
 command), so the same script dumps an old release and the new code::
 
     python tools/results_dump.py OUT.json            # on the baseline, then on the new code
@@ -164,7 +164,7 @@ def check_function() -> Callable[..., Any]:
     found = getattr(reglab, "check", None)
     if callable(found):
         return found
-    from reglab.check import check  # reglab 0.2
+    from reglab.teaching.check import check  # reglab 0.2
 
     return check
 

@@ -37,11 +37,11 @@ from reglab.errors import ControllerError, DivergenceError, ReglabError, code_lo
 from reglab.simulation.plants import OutputMap, PlantError, Plants
 
 if TYPE_CHECKING:
-    from reglab.connection import Connection
-    from reglab.lab import Lab
-    from reglab.recording import Recorder
-    from reglab.scenario import Episode
-    from reglab.trajectory import Trajectory
+    from reglab.model.lab import Lab
+    from reglab.model.scenario import Episode
+    from reglab.recording.recorder import Recorder
+    from reglab.simulation.connection import Connection
+    from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["FLUSH_EVERY", "ClosedLoop", "ControllerSide", "EachMember", "MemberRun", "OneLaw"]
 
@@ -107,7 +107,7 @@ class ClosedLoop:
         flush_every: int = FLUSH_EVERY,
         check_ranges: bool = True,
     ):
-        from reglab.trajectory import Trajectory
+        from reglab.simulation.trajectory import Trajectory
 
         self.runs = list(runs)
         self.size = len(self.runs)
@@ -434,7 +434,7 @@ class ClosedLoop:
 
 
 def _layout(lab: Lab, connection: Connection) -> dict[str, tuple[list[str], list[str]]]:
-    from reglab.runner import layout
+    from reglab.simulation.run import layout
 
     return layout(lab, connection)
 

@@ -22,11 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from reglab.checks import number
-from reglab.checks import seed as as_seed
 from reglab.errors import ControllerError, DivergenceError, ReglabError
-from reglab.lab import Lab, Variations
+from reglab.model.lab import Lab, Variations
 from reglab.threads import with_one_blas_thread
+from reglab.validation import number
+from reglab.validation import seed as as_seed
 
 __all__ = ["CheckResult", "RowSummary", "Variation", "Variations", "check", "draw_variations"]
 
@@ -103,7 +103,7 @@ class RowSummary:
         return self.passes / self.runs if self.runs else math.nan
 
     def to_dict(self) -> dict[str, Any]:
-        from reglab.spec import json_number
+        from reglab.model.spec import json_number
 
         return {
             "name": self.name,
@@ -199,16 +199,16 @@ def _outcomes(
 ) -> list[Any]:
     """Each variation's ``(controller name, passed, metrics, spec rows)``, or the error that stopped it.
 
-    On the lock-step engine (:mod:`reglab.engine`: every variation is bit for bit its single run) when
+    On the lock-step engine (:mod:`reglab.simulation.engine`: every variation is bit for bit its single run) when
     the lab, given by name, has a MuJoCo model and the controller is the lab's own, a class or
     ``FILE:CLASS``; one run after another for an instance (it is one object: it cannot be in every
     variation at once), a lab given as an object (it may be more than its parameters) or an LTI lab.
     An error that is not the variation's own (a controller that cannot be made) is raised.
     """
-    from reglab.runner import run
+    from reglab.simulation.run import run
 
     if by_name and nominal.model is not None and (controller is None or isinstance(controller, str | type)):
-        from reglab.engine import Member, run_members
+        from reglab.simulation.engine import Member, run_members
 
         if progress:
             print(f"reglab: check {nominal.name}/{task}: {len(draws)} variations in lock-step", file=sys.stderr)
@@ -266,7 +266,7 @@ def check(
     threshold : float
         The fraction of variations that must pass their whole spec (1: all of them).
     """
-    from reglab.registry import as_lab
+    from reglab.model.registry import as_lab
 
     nominal = as_lab(lab, params, None)
     check_seed = as_seed(seed, "seed")

@@ -19,10 +19,10 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
-from reglab.plot import DPI, check_plot_path
+from reglab.plots.run import DPI, check_plot_path
 
 if TYPE_CHECKING:
-    from reglab.sweeps import SweepResult
+    from reglab.sweeps.sweep import SweepResult
 
 _PASS, _FAIL = "tab:green", "tab:red"
 
@@ -103,7 +103,7 @@ def _tick(value: Any) -> str:
 
 
 def _label(result: SweepResult, name: str) -> str:
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     declared = load_lab(result.lab).parameter_type.declaration()
     parameter = name.removeprefix("plant.")

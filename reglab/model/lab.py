@@ -5,7 +5,7 @@ It declares
 
 * its parameters (:attr:`Lab.parameter_type`, a :class:`reglab.Parameters` dataclass) and the named
   *parameter sets* that change some of them;
-* its ports (:mod:`reglab.ports`): states (MuJoCo's ``[qpos, qvel, act]``), inputs (actuators, by
+* its ports (:mod:`reglab.model.ports`): states (MuJoCo's ``[qpos, qvel, act]``), inputs (actuators, by
   name), measured outputs (sensors plus seeded noise) and references;
 * its operating points, the MJCF's ``<keyframe>``s (for linearization and as start states);
 * its scenarios (:class:`reglab.Scenario`) and the metrics their specs are judged on
@@ -32,16 +32,16 @@ import numpy as np
 
 from reglab.analysis import OperatingPoint, linearize, linearize_discrete, sensor_indices
 from reglab.errors import ReglabError
-from reglab.parameters import NoParameters, Parameters
-from reglab.ports import InputPort, OutputPort, Port, Ports, ReferencePort, StatePort
-from reglab.scenario import Scenario
+from reglab.model.parameters import NoParameters, Parameters
+from reglab.model.ports import InputPort, OutputPort, Port, Ports, ReferencePort, StatePort
+from reglab.model.scenario import Scenario
+from reglab.model.spec import Line, Metric
 from reglab.simulation.plants import OutputMap
-from reglab.spec import Line, Metric
 
 if TYPE_CHECKING:
-    from reglab.physics import Physics
-    from reglab.scenario import Episode
-    from reglab.trajectory import Trajectory
+    from reglab.model.physics import Physics
+    from reglab.model.scenario import Episode
+    from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["DerivedSignals", "Lab", "Variations", "compiler_message"]
 
@@ -124,7 +124,7 @@ class Lab(ABC, Generic[P]):
     operating_point_descriptions: ClassVar[Mapping[str, str]] = {}
     #: The spread ``reglab check`` grades controllers under (plant parameters, initial states).
     variations: ClassVar[Variations] = Variations()
-    #: The dm_control Physics subclass naming this lab's quantities (``reglab.physics.Physics`` when None).
+    #: The dm_control Physics subclass naming this lab's quantities (``reglab.model.physics.Physics`` when None).
     physics_class: ClassVar[type[Physics] | None] = None
     #: How the lab page's picture looks at the model: azimuth and elevation in degrees, and a factor on
     #: MuJoCo's default camera distance.
@@ -168,7 +168,7 @@ class Lab(ABC, Generic[P]):
             P,
             self.parameter_type.resolve(self.parameter_sets[self.parameter_set], overrides or {}, owner=self.name),
         )
-        from reglab.memo import made_once
+        from reglab.simulation.memo import made_once
 
         # In a sweep, members that differ only in parameters the definition does not read (a gain the
         # controller's design reads later) share one definition, made and checked once.
@@ -203,16 +203,16 @@ class Lab(ABC, Generic[P]):
         if mjcf is None:
             raise RuntimeError(f"lab {self.name} names no MJCF file")
         if self.plugins:
-            from reglab.plugins import load_plugins
+            from reglab.model.plugins import load_plugins
 
             load_plugins()
-        from reglab.memo import made_once
+        from reglab.simulation.memo import made_once
 
         # In a sweep, a model is compiled once per distinct value of the parameters edit_model reads.
         return made_once(self, ("model", mjcf), lambda: self._compile(mjcf))
 
     def _compile(self, mjcf: str) -> mujoco.MjModel:
-        from reglab.assets import mjcf_path
+        from reglab.model.assets import mjcf_path
 
         path = mjcf_path(mjcf)
 
@@ -240,7 +240,7 @@ class Lab(ABC, Generic[P]):
 
     def physics(self) -> Physics:
         """A dm_control ``Physics`` of this lab's model, for named access (``physics.named.data.qpos``)."""
-        from reglab.physics import make_physics
+        from reglab.model.physics import make_physics
 
         return make_physics(self.mujoco_model(), self.physics_class)
 
@@ -417,7 +417,7 @@ class Lab(ABC, Generic[P]):
             # In a sweep, members with other gains have labs of their own but one compiled model (see
             # build_model): the point is then worked out once per model.  The entry holds the model, so
             # its id is not reused while the entry lives.
-            from reglab.memo import active, value_key
+            from reglab.simulation.memo import active, value_key
 
             store = active()
             shared = None
@@ -478,7 +478,7 @@ class Lab(ABC, Generic[P]):
         States are the lab's states (MuJoCo's tangent coordinates when the model has quaternions),
         inputs its inputs, outputs its measured outputs (noise-free, and unwrapped).
         """
-        from reglab.memo import active
+        from reglab.simulation.memo import active
 
         store = active()
         if store is None:
@@ -643,7 +643,7 @@ class Lab(ABC, Generic[P]):
     def signal_columns(self, scenario: Scenario) -> list[tuple[str, str]]:
         """``(what, column)`` of every ``signal.*`` column the scenario's spec, lines and panels name.
 
-        Those are the lab's own controller's signals, checked when it connects (:mod:`reglab.connection`).
+        Those are the lab's own controller's signals, checked when it connects (:mod:`reglab.simulation.connection`).
         """
         return [(what, c) for what, c in self._named_columns(scenario) if c.startswith("signal.")]
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 if TYPE_CHECKING:
-    from reglab.scenario import Scenario
+    from reglab.model.scenario import Scenario
 
 __all__ = [
     "AfterEachStep",

@@ -28,17 +28,17 @@ import mujoco
 import numpy as np
 
 from reglab.errors import ControllerError, DivergenceError, ReglabError
-from reglab.lab import Lab
-from reglab.memo import design_memo
-from reglab.runner import RunSetup, SetupCache, layout, prepare
+from reglab.model.lab import Lab
+from reglab.model.spec import SpecRow
 from reglab.simulation.loop import FLUSH_EVERY, ClosedLoop, ControllerSide, EachMember, MemberRun, OneLaw
+from reglab.simulation.memo import design_memo
 from reglab.simulation.plants import LtiPlants, OutputMap, Plants, mujoco_plants, read_from_state
-from reglab.spec import SpecRow
+from reglab.simulation.run import RunSetup, SetupCache, layout, prepare
+from reglab.simulation.trajectory import Trajectory
 from reglab.threads import with_one_blas_thread
-from reglab.trajectory import Trajectory
 
 if TYPE_CHECKING:
-    from reglab.recording import Recorder
+    from reglab.recording.recorder import Recorder
 
 __all__ = ["Member", "MemberProgress", "MemberResult", "run_members", "simulate_setups"]
 
@@ -283,7 +283,7 @@ def run_members(
     members = list(members)
     for m in members:
         if not isinstance(m, Member):
-            raise ReglabError(f"members must be reglab.engine.Member objects; got {type(m).__name__}")
+            raise ReglabError(f"members must be reglab.simulation.engine.Member objects; got {type(m).__name__}")
     with design_memo():
         return _run_members(
             lab, members, scenario, params, controller, duration, nthread, chunk, keep_trajectories, progress

@@ -24,8 +24,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal, Self
 
-from reglab.checks import interval, number
 from reglab.errors import ReglabError
+from reglab.validation import interval, number
 
 __all__ = ["GROUPS", "Group", "NoParameters", "ParameterInfo", "Parameters", "choice", "quantity"]
 

@@ -4,7 +4,7 @@ A :class:`Scenario` says what a run is: its initial state, reference, duration, 
 spec it must meet.  It also owns the run's behaviour, in methods a scenario class may override
 (dm_control's ``Task`` is the model): which controller runs it by default, which metrics it computes
 and how, how its spec is drawn, what the recording adds at the end.  By default each asks the lab;
-the linear-vs-nonlinear comparison (:mod:`reglab.comparison`) overrides them, and a lab whose
+the linear-vs-nonlinear comparison (:mod:`reglab.model.linearity`) overrides them, and a lab whose
 scenarios need typed settings of their own (integral action on or off, an open-loop input) subclasses
 :class:`Scenario` with fields for them.
 
@@ -12,7 +12,7 @@ An :class:`Episode` is one run of a scenario (Drake's ``Context``, dm_control's 
 and the noise it draws, the control samples, the disturbance schedule, and what the run found (its
 ``report``).  Nothing of a run is kept on the lab or the scenario, so one lab can run many scenarios
 and seeds, in any order, with the same results.  The runner and the dm_env environments
-(:mod:`reglab.env`) both use it, so they share the noise and truncation code.
+(:mod:`reglab.simulation.env`) both use it, so they share the noise and truncation code.
 """
 
 from __future__ import annotations
@@ -26,11 +26,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from reglab.errors import ReglabError
-from reglab.spec import Line, Metric, Spec
+from reglab.model.spec import Line, Metric, Spec
 
 if TYPE_CHECKING:
-    from reglab.lab import Lab
-    from reglab.trajectory import Trajectory
+    from reglab.model.lab import Lab
+    from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["Disturbance", "Episode", "OpenLoopScenario", "Reference", "Scenario"]
 

@@ -1,14 +1,15 @@
 """Plots of a run for a lab report: the recording's panels and spec guides, drawn with matplotlib.
 
-A plot shows what a recording (:mod:`reglab.recording`) shows beside its 3D scene, from the same
-definitions: one subplot per time-series panel (:meth:`reglab.Scenario.panels`, then one per group
+A plot shows what a recording (:mod:`reglab.recording.recorder`) shows beside its 3D scene, from the
+same definitions: one subplot per time-series panel (:meth:`reglab.Scenario.panels`, then one per group
 for the columns no panel names), each curve labelled with its column and unit, and the lines of
-:meth:`reglab.Scenario.lines` (the spec's guides, then the lab's own lines).  A target band (a
-:class:`~reglab.spec.SettlingBand` or a :class:`~reglab.spec.FinalStretch`) is shaded; a bound
-(:class:`~reglab.spec.Bound`, :class:`~reglab.spec.OvershootLimit`, :class:`~reglab.spec.AfterEachStep`)
-is a dashed red line; a lab's own line (an actuator's limit, a switching level) a dash-dotted grey
-one.  Each is labelled with the requirement it draws.  The title names the lab, scenario, controller,
-parameter set and seed and says whether the spec passed; the spec table is under the panels.
+:meth:`reglab.Scenario.lines` (the spec's guides, then the lab's own lines). A target band (a
+:class:`~reglab.model.spec.SettlingBand` or a :class:`~reglab.model.spec.FinalStretch`) is shaded; a
+bound (:class:`~reglab.model.spec.Bound`, :class:`~reglab.model.spec.OvershootLimit`,
+:class:`~reglab.model.spec.AfterEachStep`) is a dashed red line; a lab's own line (an actuator's limit,
+a switching level) a dash-dotted grey one. Each is labelled with the requirement it draws. The title
+names the lab, scenario, controller, parameter set and seed and says whether the spec passed; the spec
+table is under the panels.
 
 Figures are made with matplotlib's Agg canvas and never shown: plotting works without a display.
 
@@ -29,18 +30,27 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from reglab.comparison import ComparisonScenario
 from reglab.errors import ReglabError
-from reglab.lab import Lab
-from reglab.scenario import OpenLoopScenario, Scenario
-from reglab.spec import AfterEachStep, Bound, FinalStretch, Line, OvershootLimit, Requirement, SettlingBand, SpecRow
-from reglab.trajectory import GROUPS, Trajectory
+from reglab.model.lab import Lab
+from reglab.model.linearity import ComparisonScenario
+from reglab.model.scenario import OpenLoopScenario, Scenario
+from reglab.model.spec import (
+    AfterEachStep,
+    Bound,
+    FinalStretch,
+    Line,
+    OvershootLimit,
+    Requirement,
+    SettlingBand,
+    SpecRow,
+)
+from reglab.simulation.trajectory import GROUPS, Trajectory
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from reglab.runner import RunResult
+    from reglab.simulation.run import RunResult
 
 __all__ = ["FORMATS", "PlotGuide", "check_plot_path", "plot_guides", "plot_panels", "plot_run", "run_figure"]
 
@@ -354,10 +364,10 @@ def _unwrapped_breaks(time: np.ndarray, values: np.ndarray, unit: str) -> tuple[
 # -------------------------------------------------------------------------- figure
 def _resolve(result: RunResult, lab: Lab[Any] | None, scenario: Scenario | None) -> tuple[Lab[Any], Scenario]:
     """The lab (its true plant, where the run's differed) and the scenario that ran, as the recording had them."""
-    from reglab.runner import true_plant
+    from reglab.simulation.run import true_plant
 
     if lab is None:
-        from reglab.registry import load_lab
+        from reglab.model.registry import load_lab
 
         try:
             lab = load_lab(result.lab, result.parameter_set, result.params)

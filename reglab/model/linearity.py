@@ -42,15 +42,15 @@ from typing import TYPE_CHECKING, Any
 import control
 import numpy as np
 
-from reglab.checks import number
 from reglab.controllers.open_loop import LinearPrediction
 from reglab.errors import ReglabError
-from reglab.lab import Lab
-from reglab.scenario import Episode, Reference, Scenario
-from reglab.spec import Line, Metric, Requirement, Spec
+from reglab.model.lab import Lab
+from reglab.model.scenario import Episode, Reference, Scenario
+from reglab.model.spec import Line, Metric, Requirement, Spec
+from reglab.validation import number
 
 if TYPE_CHECKING:
-    from reglab.trajectory import Trajectory
+    from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["ComparisonScenario", "comparison_scenario", "error_sweep", "free_responses", "linearization_error"]
 
@@ -261,10 +261,10 @@ def free_responses(
 def _nonlinear_responses(lab: Lab, scenario: ComparisonScenario, amplitudes: Sequence[float]) -> list[np.ndarray]:
     """The MuJoCo model's free responses, one per amplitude: runs of the closed loop (all of them at once, as
     members) with the input held at the operating point's by an open-loop controller."""
-    from reglab.connection import connect
     from reglab.controllers.open_loop import OpenLoop
-    from reglab.engine import simulate_setups
-    from reglab.runner import RunSetup
+    from reglab.simulation.connection import connect
+    from reglab.simulation.engine import simulate_setups
+    from reglab.simulation.run import RunSetup
 
     point = lab.operating_point(scenario.operating_point)
     x0, u0 = _point_state(lab, point), lab.point_input(point)

@@ -28,11 +28,11 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
-import reglab.physics  # noqa: F401  (chooses dm_control's render backend before dm_control loads)
-from reglab.connection import Connection, sample_steps
+import reglab.model.physics  # noqa: F401  (chooses dm_control's render backend before dm_control loads)
 from reglab.errors import ReglabError
-from reglab.lab import Lab
-from reglab.scenario import Episode, Scenario
+from reglab.model.lab import Lab
+from reglab.model.scenario import Episode, Scenario
+from reglab.simulation.connection import Connection, sample_steps
 
 __all__ = ["LabEnvironment", "make_environment"]
 
@@ -51,7 +51,7 @@ class LabEnvironment(dm_env.Environment):
     """A lab's scenario as a dm_env environment (see the module docstring)."""
 
     def __init__(self, lab: Lab, scenario: Scenario, *, seed: int = 0):
-        from reglab.engine import output_map
+        from reglab.simulation.engine import output_map
         from reglab.simulation.plants import LtiPlants, MujocoSingle
 
         self.lab, self.scenario, self.seed = lab, scenario, seed
@@ -147,7 +147,7 @@ def make_environment(
     seed: int = 0,
 ) -> LabEnvironment:
     """A dm_env environment for ``lab``'s ``scenario`` (the default one when None), stepping at the control period."""
-    from reglab.registry import as_lab
+    from reglab.model.registry import as_lab
 
     lab_obj = as_lab(lab, params, overrides)
     return LabEnvironment(lab_obj, lab_obj.scenario(scenario), seed=seed)

@@ -50,7 +50,7 @@ def _figure(rows: int, title: str, *, height: float = 2.1, sharex: bool = True):
 
 
 def _run(lab: str, scenario: str | None = None, **kwargs: Any):
-    from reglab.runner import run
+    from reglab.simulation.run import run
 
     return run(lab, scenario, **kwargs)
 
@@ -264,7 +264,7 @@ def _picture(lab_name: str) -> Callable[[], tuple[Any, str]]:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        from reglab.registry import load_lab
+        from reglab.model.registry import load_lab
 
         lab = load_lab(lab_name)
         model = lab.model

@@ -13,9 +13,9 @@ Monte Carlo over plant spread).  Every combination runs once per seed.
     result.write("tanks.csv")     # one row per member: axes, seed, verdict, metrics (or .parquet)
     result.plot("tanks.png")      # a heat map over two axes, a scatter otherwise
 
-Members run on :func:`reglab.engine.run_members` in chunks; ``workers``
+Members run on :func:`reglab.simulation.engine.run_members` in chunks; ``workers``
 processes (``executor="local"``) or Ray tasks (``executor="ray"``, the
-``reglab[ray]`` extra; see :mod:`reglab.ray_executor`) run the chunks.  Each
+``reglab[ray]`` extra; see :mod:`reglab.sweeps.ray_executor`) run the chunks.  Each
 member's metrics and verdict are those of the single ``reglab run`` with the
 same settings and seed.
 """
@@ -36,10 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from reglab.checks import seed as check_seed
-from reglab.engine import Member, MemberProgress, MemberResult, run_members
 from reglab.errors import ReglabError
+from reglab.simulation.engine import Member, MemberProgress, MemberResult, run_members
 from reglab.threads import with_one_blas_thread
+from reglab.validation import seed as check_seed
 
 __all__ = ["Axis", "SweepResult", "check_results_path", "parse_grid", "parse_random", "sweep"]
 
@@ -341,8 +341,8 @@ class SweepResult:
         }
 
     def plot(self, path: str | Path) -> Path:
-        """A picture of the sweep (see :func:`reglab.sweep_plot.plot_sweep`)."""
-        from reglab.sweep_plot import plot_sweep
+        """A picture of the sweep (see :func:`reglab.plots.sweep.plot_sweep`)."""
+        from reglab.plots.sweep import plot_sweep
 
         return plot_sweep(self, path)
 
@@ -466,7 +466,7 @@ def sweep(
     -------
     SweepResult
     """
-    from reglab.registry import as_lab
+    from reglab.model.registry import as_lab
 
     if not isinstance(lab, str):
         raise ReglabError(f"lab must be a lab's name (str); got {type(lab).__name__}")
@@ -522,7 +522,7 @@ def sweep(
     start = _time.perf_counter()
     rows: list[dict[str, Any]] = []
     if executor == "ray":
-        from reglab.ray_executor import run_jobs
+        from reglab.sweeps.ray_executor import run_jobs
 
         for part_rows in run_jobs(jobs, workers=workers, address=address):
             rows.extend(part_rows)

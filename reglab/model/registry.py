@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from reglab.errors import ReglabError
-from reglab.lab import Lab
+from reglab.model.lab import Lab
 
 __all__ = ["LABS", "as_lab", "lab_class", "lab_names", "load_lab"]
 

@@ -1,6 +1,6 @@
 """Teacher mode: ``reglab grade LAB SUBMISSIONS_DIR --out grades.csv``.
 
-Each submission (one ``.py`` file) is graded by :func:`reglab.check.check` in a process of its own,
+Each submission (one ``.py`` file) is graded by :func:`reglab.teaching.check.check` in a process of its own,
 with a wall-clock timeout and a memory limit: an endless loop, an exception, a crash or a
 ``sys.exit`` in one submission becomes that submission's result and does not stop the others.
 
@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from reglab.checks import number
 from reglab.errors import ReglabError
+from reglab.validation import number
 
 __all__ = ["Grade", "grade", "grades_path", "write_grades"]
 
@@ -145,7 +145,7 @@ def grade(
     memory : float
         The address space one submission may use, MB.
     """
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     task = load_lab(lab).scenario(task).name  # an unknown lab or task is refused before anything runs
     folder = Path(submissions)

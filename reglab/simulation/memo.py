@@ -3,7 +3,7 @@
 A sweep's members often differ only where a design does not look: a gain sweep changes the LQ
 weights but not the plant, so every member linearizes the same model at the same operating point
 and designs the same Kalman filter.  Inside :func:`design_memo` (the engine opens one per call of
-:func:`reglab.engine.run_members`), the functions decorated with :func:`memoized` remember their
+:func:`reglab.simulation.engine.run_members`), the functions decorated with :func:`memoized` remember their
 results by the exact values of their arguments (arrays and models by their bytes) and hand each
 caller a deep copy.  The functions are deterministic (one BLAS thread), so a remembered result is
 the one a new computation would give, bit for bit; outside a memo, nothing changes.

@@ -41,10 +41,10 @@ import rerun.blueprint as rrb
 import rerun_bindings as rr_bindings
 
 from reglab.errors import ReglabError
-from reglab.lab import Lab
-from reglab.scenario import Episode, Scenario
-from reglab.spec import Line, SpecRow
-from reglab.trajectory import GROUPS, Trajectory
+from reglab.model.lab import Lab
+from reglab.model.scenario import Episode, Scenario
+from reglab.model.spec import Line, SpecRow
+from reglab.simulation.trajectory import GROUPS, Trajectory
 
 __all__ = [
     "FRAME_RATE",

@@ -9,7 +9,7 @@ An :class:`LtiLab` is a :class:`reglab.Lab` whose ``model`` is None and whose pl
 ``control.StateSpace``.  Everything else is the same as for a MuJoCo lab: the same runner
 (:func:`reglab.run`) steps it, the same recorder writes it (time series only: there is no 3D scene),
 the same command line runs it (``reglab run``, ``reglab linearize``, ``--json``), and
-:func:`reglab.env.make_environment` gives it as a dm_env environment.
+:func:`reglab.simulation.env.make_environment` gives it as a dm_env environment.
 
 The plant is stepped *exactly* (:class:`reglab.simulation.plants.LtiPlants`): the controller's input is
 held between samples (zero-order hold), and over a hold of ``k`` physics steps the state moves by
@@ -32,12 +32,12 @@ import mujoco
 import numpy as np
 
 from reglab.analysis import OperatingPoint
-from reglab.checks import sample_time
 from reglab.errors import ReglabError
-from reglab.lab import Lab
-from reglab.parameters import Parameters
-from reglab.ports import InputPort, OutputPort, StatePort
+from reglab.model.lab import Lab
+from reglab.model.parameters import Parameters
+from reglab.model.ports import InputPort, OutputPort, StatePort
 from reglab.simulation.plants import OutputMap
+from reglab.validation import sample_time
 
 __all__ = ["LtiLab", "LtiOperatingPoint"]
 

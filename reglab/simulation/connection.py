@@ -21,11 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from reglab.checks import number
 from reglab.errors import ReglabError, code_location
-from reglab.lab import Lab
-from reglab.ports import Ports
-from reglab.scenario import Scenario
+from reglab.model.lab import Lab
+from reglab.model.ports import Ports
+from reglab.model.scenario import Scenario
+from reglab.validation import number
 
 __all__ = [
     "Connection",

@@ -207,7 +207,7 @@ def _overrides(items: Sequence[str], option: str = "--set") -> dict[str, str]:
 
 
 def _number_of(text: str, option: str) -> float:
-    from reglab.checks import number
+    from reglab.validation import number
 
     return number(text, option)
 
@@ -216,13 +216,13 @@ def _controller_spec(text: str | None) -> str | None:
     """``FILE.py`` alone names the one controller class the file defines: ``FILE.py:CLASS``."""
     if text is None or ":" in text or not text.endswith(".py"):
         return text
-    from reglab.connection import only_controller_class
+    from reglab.simulation.connection import only_controller_class
 
     return f"{text}:{only_controller_class(text)}"
 
 
 def _cmd_grade(args: argparse.Namespace) -> int:
-    from reglab.grade import grade, grades_path, write_grades
+    from reglab.teaching.grade import grade, grades_path, write_grades
 
     grades_path(args.out)
     grades = grade(
@@ -252,8 +252,8 @@ def _whole(text: str, option: str) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from reglab.plot import check_plot_path
-    from reglab.sweeps import check_results_path, parse_grid, parse_random, sweep
+    from reglab.plots.run import check_plot_path
+    from reglab.sweeps.sweep import check_results_path, parse_grid, parse_random, sweep
 
     grid = dict(parse_grid(g) for g in args.grid)
     random = dict(parse_random(r) for r in args.random)
@@ -293,7 +293,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from reglab.check import check
+    from reglab.teaching.check import check
 
     variations = int(_number_of(args.variations, "--variations"))
     result = check(
@@ -311,7 +311,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _seed(text: str) -> int:
-    from reglab.checks import seed
+    from reglab.validation import seed
 
     try:
         value = int(text)
@@ -349,8 +349,8 @@ def _table(rows: Sequence[Sequence[str]], indent: str = "    ") -> list[str]:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from reglab.docs import describe as _describe
-    from reglab.registry import lab_names, load_lab
+    from reglab.model.registry import lab_names, load_lab
+    from reglab.teaching.pages import describe as _describe
 
     if args.lab is None:
         entries = [_describe(load_lab(name)) for name in lab_names()]
@@ -417,7 +417,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _recording(text: str) -> Path:
     """An ``--out`` path, checked (an empty one is refused, not taken for the default)."""
-    from reglab.recording import recording_path
+    from reglab.recording.recorder import recording_path
 
     if not text.strip():
         raise ReglabError("--out '' is empty; give a file name ending in .rrd, or --no-record")
@@ -434,7 +434,7 @@ def _default_recording(lab: str, scenario: str | None, default_scenario: str, co
 
 def _viewer(args) -> str | None:
     """The live viewer's URL for --view / --connect (checked before anything is simulated), or None."""
-    from reglab.live import spawn_viewer, viewer_address, wait_for_viewer
+    from reglab.recording.live import spawn_viewer, viewer_address, wait_for_viewer
 
     if getattr(args, "view", False):
         return spawn_viewer()
@@ -447,12 +447,12 @@ def _viewer(args) -> str | None:
 
 def _cmd_run(args) -> int:
     from reglab.errors import ControllerError, DivergenceError
-    from reglab.registry import load_lab
-    from reglab.runner import run
+    from reglab.model.registry import load_lab
+    from reglab.simulation.run import run
 
     plot = None
     if args.plot is not None:
-        from reglab.plot import check_plot_path, plot_run
+        from reglab.plots.run import check_plot_path, plot_run
 
         plot = check_plot_path(args.plot)
     lab = load_lab(args.lab, args.params, _overrides(args.set))
@@ -502,9 +502,9 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from reglab.compare import DEFAULT, compare
-    from reglab.connection import load_controller_class
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
+    from reglab.simulation.connection import load_controller_class
+    from reglab.teaching.compare import DEFAULT, compare
 
     lab = load_lab(args.lab, args.params, _overrides(args.set))
     seed = _seed(args.seed)
@@ -535,7 +535,7 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_figures(args) -> int:
-    from reglab.figures import write_figures
+    from reglab.plots.figures import write_figures
 
     written = write_figures(args.out, args.only, progress=lambda text: print(f"reglab: {text}", file=sys.stderr))
     for path, caption in written.values():
@@ -547,7 +547,7 @@ def _cmd_linearize(args) -> int:
     import numpy as np
 
     from reglab.analysis.report import bode_figure, linear_report, soft_constraint_modes
-    from reglab.registry import load_lab
+    from reglab.model.registry import load_lab
 
     lab = load_lab(args.lab, args.params, _overrides(args.set))
     dt = _seconds(args.dt, "--dt")
@@ -620,8 +620,8 @@ def _cmd_linearize(args) -> int:
 
 
 def _cmd_demo(args) -> int:
-    from reglab.registry import lab_names, load_lab
-    from reglab.runner import run
+    from reglab.model.registry import lab_names, load_lab
+    from reglab.simulation.run import run
 
     out_dir = Path(args.out_dir)
     all_passed = True

@@ -10,8 +10,8 @@ outside its valid range, a controller returning NaN or something that is not its
 -- stops with an error naming the time and the signal; the rows recorded until then are kept (on
 ``error.trajectory``, and in the recording, which is flushed and closed).
 
-The pieces, in the order a run uses them: :func:`reglab.connection.make_controller` and
-:func:`reglab.connection.connect` (once), :class:`reglab.Episode` (the run's noise and schedule),
+The pieces, in the order a run uses them: :func:`reglab.simulation.connection.make_controller` and
+:func:`reglab.simulation.connection.connect` (once), :class:`reglab.Episode` (the run's noise and schedule),
 :class:`_ClosedLoop` (the loop), then the scenario's metrics and spec (:func:`run`).
 """
 
@@ -26,20 +26,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from reglab.checks import number
-from reglab.checks import seed as check_seed
-from reglab.connection import Connection, connect, design_report, make_controller
 from reglab.controllers.base import as_jsonable
 from reglab.errors import ReglabError
-from reglab.lab import Lab
-from reglab.scenario import Episode, Scenario
+from reglab.model.lab import Lab
+from reglab.model.scenario import Episode, Scenario
+from reglab.model.spec import SpecRow, json_number
+from reglab.simulation.connection import Connection, connect, design_report, make_controller
 from reglab.simulation.loop import FLUSH_EVERY
-from reglab.spec import SpecRow, json_number
+from reglab.simulation.trajectory import Trajectory
 from reglab.threads import with_one_blas_thread
-from reglab.trajectory import Trajectory
+from reglab.validation import number
+from reglab.validation import seed as check_seed
 
 if TYPE_CHECKING:
-    from reglab.recording import Recorder
+    from reglab.recording.recorder import Recorder
 
 __all__ = ["FLUSH_EVERY", "RunResult", "check_duration", "layout", "run", "simulate", "true_plant"]
 
@@ -108,7 +108,7 @@ def simulate(
 ) -> Trajectory:
     """Run ``controller`` (an instance) on ``lab`` through ``scenario`` and return the trajectory.
 
-    ``recorder`` (a :class:`reglab.recording.Recorder`) receives the rows in blocks of about
+    ``recorder`` (a :class:`reglab.recording.recorder.Recorder`) receives the rows in blocks of about
     ``flush_every`` as they are finished, so a killed run leaves a readable file.  Raises
     DivergenceError or ControllerError with the rows recorded so far.  :func:`run` does this and
     evaluates the spec.
@@ -120,7 +120,7 @@ def simulate(
 
 def _simulate(setup: RunSetup, recorder: Recorder | None, progress: bool, flush_every: int) -> Trajectory:
     """One run through the closed loop (the engine with one member): its trajectory, or its error raised."""
-    from reglab.engine import simulate_setups
+    from reglab.simulation.engine import simulate_setups
 
     (member,) = simulate_setups([setup], recorders=[recorder], progress=progress, flush_every=flush_every)
     if member.error is not None:
@@ -295,7 +295,7 @@ def prepare(
     With a ``cache`` (and a lab given by name), labs and the lab's own controllers are reused across
     calls (:class:`SetupCache`).
     """
-    from reglab.registry import as_lab
+    from reglab.model.registry import as_lab
 
     key = (lab, params, _frozen(overrides)) if cache is not None and isinstance(lab, str) else None
 
@@ -371,7 +371,7 @@ def run(
         Seconds to simulate; the scenario's duration when omitted.
     controller : None, str, class or object
         None for the scenario's own controller; ``"file.py:Class"`` or ``"module:Class"``; a class
-        (made from the lab, see :func:`reglab.connection.make_controller`); or an instance with
+        (made from the lab, see :func:`reglab.simulation.connection.make_controller`); or an instance with
         ``step(t, y, r)``.
     out : path, optional
         Write a rerun recording (``.rrd``) there.
@@ -384,7 +384,7 @@ def run(
     initial : mapping, optional
         Initial states (by name) instead of the scenario's.
     viewer : str, optional
-        A rerun viewer's gRPC URL (:func:`reglab.live.viewer_address`) that is streamed the run live,
+        A rerun viewer's gRPC URL (:func:`reglab.recording.live.viewer_address`) that is streamed the run live,
         as it is simulated, besides the recording ``out`` (when given).
 
     Returns
@@ -404,7 +404,7 @@ def run(
     seed = check_seed(seed)
     recorder = None
     if out is not None or viewer is not None:
-        from reglab.recording import Recorder
+        from reglab.recording.recorder import Recorder
 
         recorder = Recorder(out, lab_obj, scen, layout(lab_obj, connection), seed=seed, viewer=viewer)
     try:

@@ -6,7 +6,7 @@ Each controller is the lab's own (``"default"``) or one of the forms ``reglab ru
 panel shows both runs' curves of a quantity (run ``a`` blue, ``b`` orange) with the spec's bounds, and
 each run has its own 3D scene.
 
-(Not to be confused with :mod:`reglab.comparison`, the open-loop scenarios that set a nonlinear model
+(Not to be confused with :mod:`reglab.model.linearity`, the open-loop scenarios that set a nonlinear model
 beside its linearization.)
 """
 
@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from reglab.checks import seed as check_seed
-from reglab.lab import Lab
-from reglab.runner import RunResult, run
+from reglab.model.lab import Lab
+from reglab.simulation.run import RunResult, run
+from reglab.validation import seed as check_seed
 
 __all__ = ["DEFAULT", "ComparisonResult", "compare"]
 
@@ -116,8 +116,8 @@ def compare(
     -------
     ComparisonResult
     """
-    from reglab.recording import Recorder, RunLayout, recording_path
-    from reglab.registry import as_lab
+    from reglab.model.registry import as_lab
+    from reglab.recording.recorder import Recorder, RunLayout, recording_path
 
     seed = check_seed(seed)
     nominal = as_lab(lab, params, overrides)

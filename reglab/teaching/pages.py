@@ -5,7 +5,7 @@ The lab pages (``docs/labs/<lab>.md``) are written by hand, except the block bet
 scenarios with their spec, operating points.  That block is what :func:`lab_tables` returns for the lab,
 so it cannot drift from the code: ``tests/test_lab_pages.py`` compares them, and
 
-    python -m reglab.docs docs/labs
+    python -m reglab.teaching.pages docs/labs
 
 rewrites every page's block after a change.
 """
@@ -18,18 +18,20 @@ from pathlib import Path
 from typing import Any
 
 from reglab.errors import ReglabError
-from reglab.lab import Lab
+from reglab.model.lab import Lab
 
 __all__ = ["BEGIN", "END", "describe", "lab_tables", "update_page"]
 
-BEGIN = "<!-- reglab:tables:begin (generated from the code by `python -m reglab.docs docs/labs`; do not edit) -->"
+BEGIN = (
+    "<!-- reglab:tables:begin (generated from the code by `python -m reglab.teaching.pages docs/labs`; do not edit) -->"
+)
 END = "<!-- reglab:tables:end -->"
 _BLOCK = re.compile(re.escape(BEGIN.split(" (")[0]) + r".*?" + re.escape(END), re.S)
 
 
 def describe(lab: Lab[Any]) -> dict[str, Any]:
     """Everything ``reglab list LAB`` shows, as plain data."""
-    from reglab.parameters import GROUPS
+    from reglab.model.parameters import GROUPS
 
     declared = lab.parameter_type.declaration()
     return {
@@ -155,7 +157,7 @@ def update_page(path: str | Path, lab: Lab[Any]) -> bool:
 
 
 def main(argv: list[str]) -> int:
-    from reglab.registry import lab_names, load_lab
+    from reglab.model.registry import lab_names, load_lab
 
     folder = Path(argv[0] if argv else "docs/labs")
     for name in lab_names():
