@@ -27,7 +27,6 @@ import mujoco
 import numpy as np
 
 from reglab.errors import ReglabError
-from reglab.simulation.memo import memoized
 from reglab.validation import number, sample_time
 
 __all__ = ["OperatingPoint", "continuous_dynamics", "linearize", "linearize_discrete", "sensor_indices"]
@@ -192,7 +191,6 @@ def continuous_dynamics(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarra
     return np.concatenate([data.qvel, data.qacc, data.act_dot])
 
 
-@memoized
 def linearize(
     model: mujoco.MjModel,
     point: OperatingPoint | None = None,
@@ -266,7 +264,6 @@ def linearize(
     return _named(A, B, C, D, 0, m, state_names, input_names, output_names or default_outputs)
 
 
-@memoized
 def linearize_discrete(
     model: mujoco.MjModel,
     point: OperatingPoint | None = None,

@@ -66,15 +66,18 @@ import numpy as np
 from reglab.controllers import OpenLoop
 
 from reglab.errors import ReglabError
-from reglab.model.lab import Lab, Variations
+from reglab.model.lab import Lab
 from reglab.model.parameters import Parameters, quantity
 from reglab.model.physics import Physics
+from reglab.model.plant import ModelSpec, MujocoPlantModel
 from reglab.model.ports import InputPort, OutputPort, Port, StatePort
+from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, OpenLoopScenario, Reference, Scenario
-from reglab.model.spec import Bound, Metric, Requirement, Spec
+from reglab.model.spec import Bound, Requirement, Spec
+from reglab.model.task import Task, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
-__all__ = ["BeltDriveLab", "BeltDriveParameters", "BeltDrivePhysics"]
+__all__ = ["BeltDriveLab", "BeltDriveParameters", "BeltDrivePhysics", "BeltDrivePlant", "BeltDriveTask"]
 
 
 class BeltDrivePhysics(Physics):
@@ -120,38 +123,28 @@ class BeltDriveParameters(Parameters):
             )
 
 
-class BeltDriveLab(Lab[BeltDriveParameters]):
-    """Two wheels and a belt: MuJoCo's joint equality constraint against the reduced ODE (thesis 2.3)."""
+class BeltDrivePlant(MujocoPlantModel[BeltDriveParameters]):
+    """The wheels and the belt (a joint equality), and the reduced ODE they are checked against."""
 
-    name = "belt_drive"
-    title = "belt transmission: an index-2 DAE as a MuJoCo equality constraint vs the reduced ODE (thesis 2.3)"
     mjcf = "belt_drive.xml"
     physics_class = BeltDrivePhysics
-    parameter_type = BeltDriveParameters
-    default_scenario = "spin-up"
-    variations = Variations(parameters={"J1": 0.1, "J2": 0.1, "r1": 0.1, "r2": 0.1})
     operating_point_descriptions: ClassVar[Mapping[str, str]] = {"rest": "both wheels at rest, no torque"}
-    defined_metrics = (
-        Metric("theta1_error", "rad", "largest |theta1 - theta1_reduced|"),
-        Metric("constraint_violation", "rad", "largest |theta2 - (r1/r2) theta1|"),
-        Metric("force_error", "", "largest |F - F_reduced| / largest |F_reduced|"),
-    )
 
     # ------------------------------------------------------------------ model
-    def edit_model(self, spec: mujoco.MjSpec) -> None:
+    def edit_model(self, mjcf: ModelSpec) -> None:
         p = self.params
-        spec.option.timestep = p.timestep
+        mjcf.option.timestep = p.timestep
         for body, J, r in (("wheel1", p.J1, p.r1), ("wheel2", p.J2, p.r2)):
-            b = spec.body(body)
+            b = mjcf.body(body)
             # The axle is y; the other two moments only matter for motion the hinge forbids.
             b.inertia = [J / 2, J, J / 2]
-            spec.geom(f"rim{body[-1]}").size = [r, 0.008, 0.0]
-            spec.site(f"rim{body[-1]}").pos = [r, 0.0, 0.0]
+            mjcf.geom(f"rim{body[-1]}").size = [r, 0.008, 0.0]
+            mjcf.site(f"rim{body[-1]}").pos = [r, 0.0, 0.0]
         d = p.r2 + p.r1 + 0.2
-        spec.body("wheel2").pos = [d, 0.0, 0.0]
-        spec.geom("belt_top").fromto = [0.0, -0.012, p.r1, d, -0.012, p.r2]
-        spec.geom("belt_bottom").fromto = [0.0, -0.012, -p.r1, d, -0.012, -p.r2]
-        belt = spec.equality("belt")
+        mjcf.body("wheel2").pos = [d, 0.0, 0.0]
+        mjcf.geom("belt_top").fromto = [0.0, -0.012, p.r1, d, -0.012, p.r2]
+        mjcf.geom("belt_bottom").fromto = [0.0, -0.012, -p.r1, d, -0.012, -p.r2]
+        belt = mjcf.equality("belt")
         belt.data[:5] = [0.0, self.ratio, 0.0, 0.0, 0.0]
         belt.solref = [p.constraint_timeconst, 1.0]
         d_imp = p.constraint_impedance
@@ -191,10 +184,14 @@ class BeltDriveLab(Lab[BeltDriveParameters]):
     # ------------------------------------------------------------------ ports
     def make_states(self) -> Sequence[StatePort]:
         return (
-            StatePort("theta1", "rad", "small wheel's angle", -1e6, 1e6),
-            StatePort("theta2", "rad", "large wheel's angle", -1e6, 1e6),
-            StatePort("theta1_dot", "rad/s", "small wheel's angular velocity", -1e5, 1e5),
-            StatePort("theta2_dot", "rad/s", "large wheel's angular velocity", -1e5, 1e5),
+            StatePort("theta1", "rad", "small wheel's angle", -1e6, 1e6, joint="theta1"),
+            StatePort("theta2", "rad", "large wheel's angle", -1e6, 1e6, joint="theta2"),
+            StatePort(
+                "theta1_dot", "rad/s", "small wheel's angular velocity", -1e5, 1e5, joint="theta1", quantity="velocity"
+            ),
+            StatePort(
+                "theta2_dot", "rad/s", "large wheel's angular velocity", -1e5, 1e5, joint="theta2", quantity="velocity"
+            ),
         )
 
     def make_inputs(self) -> Sequence[InputPort]:
@@ -251,6 +248,13 @@ class BeltDriveLab(Lab[BeltDriveParameters]):
 
         return compute
 
+
+class BeltDriveTask(Task[BeltDriveParameters]):
+    """A spin-up, a brake and coasting (``spin-up``): MuJoCo's belt against the reduced ODE."""
+
+    default_scenario = "spin-up"
+    variations = Variations(parameters={"J1": 0.1, "J2": 0.1, "r1": 0.1, "r2": 0.1})
+
     # -------------------------------------------------------------- scenarios
     def make_scenarios(self) -> Mapping[str, Scenario]:
         M = self.params.torque
@@ -274,17 +278,25 @@ class BeltDriveLab(Lab[BeltDriveParameters]):
     def default_controller(self, scenario: Scenario) -> OpenLoop:
         """The scenario's input schedule (no torque for a scenario without one)."""
         schedule = scenario.inputs if isinstance(scenario, OpenLoopScenario) else Reference((0.0,))
-        return OpenLoop(schedule, self.control_period)
+        return OpenLoop(schedule, float(self.params.control_period))
 
-    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+    @metric("rad", "largest |theta1 - theta1_reduced|")
+    def theta1_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.max(np.abs(trajectory["derived.theta1_error"])))
+
+    @metric("rad", "largest |theta2 - (r1/r2) theta1|")
+    def constraint_violation(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.max(np.abs(trajectory["derived.slip"])))
+
+    @metric("", "largest |F - F_reduced| / largest |F_reduced|")
+    def force_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
         reduced = trajectory["derived.belt_force_reduced"]
         scale = float(np.max(np.abs(reduced)))
-        force_error = float(np.max(np.abs(trajectory["derived.belt_force"] - reduced))) / scale if scale else math.nan
-        return {
-            "theta1_error": float(np.max(np.abs(trajectory["derived.theta1_error"]))),
-            "constraint_violation": float(np.max(np.abs(trajectory["derived.slip"]))),
-            "force_error": force_error,
-        }
+        return float(np.max(np.abs(trajectory["derived.belt_force"] - reduced))) / scale if scale else math.nan
+
+
+class BeltDrivePresentation(Presentation):
+    """MuJoCo's wheels beside the reduced ODE, the slip and the belt's force."""
 
     def panels(self) -> list[tuple[str, list[str]]]:
         return [
@@ -294,3 +306,16 @@ class BeltDriveLab(Lab[BeltDriveParameters]):
             ("belt force [N]", ["derived.belt_force", "derived.belt_force_reduced"]),
             ("torque [N m]", ["input.torque"]),
         ]
+
+
+class BeltDriveLab(Lab[BeltDriveParameters]):
+    """Two wheels and a belt: MuJoCo's joint equality constraint against the reduced ODE (thesis 2.3)."""
+
+    name = "belt_drive"
+    title = "belt transmission: an index-2 DAE as a MuJoCo equality constraint vs the reduced ODE (thesis 2.3)"
+    parameter_type = BeltDriveParameters
+    plant_type = BeltDrivePlant
+    task_type = BeltDriveTask
+    plant: BeltDrivePlant
+    task: BeltDriveTask
+    presentation_type = BeltDrivePresentation

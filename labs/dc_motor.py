@@ -45,23 +45,26 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
-import mujoco
 import numpy as np
 from reglab.analysis import overshoot, settling_time, steady_state_error
 from reglab.controllers import PID
 
-from reglab.model.lab import Lab, Variations
+from reglab.model.lab import Lab
 from reglab.model.parameters import Parameters, choice, quantity
 from reglab.model.physics import Physics
+from reglab.model.plant import ModelSpec, MujocoPlantModel
 from reglab.model.plugins import make_dc_motor
 from reglab.model.ports import InputPort, OutputPort, ReferencePort, StatePort
+from reglab.model.presentation import Presentation
 from reglab.model.scenario import Disturbance, Reference, Scenario
-from reglab.model.spec import Line, Metric, OvershootLimit, Requirement, SettlingBand, Spec
+from reglab.model.spec import Line, OvershootLimit, Requirement, SettlingBand, Spec
+from reglab.model.task import Task, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
-__all__ = ["DCMotorLab", "DCMotorParameters", "DCMotorPhysics"]
+__all__ = ["DCMotorLab", "DCMotorParameters", "DCMotorPhysics", "DCMotorPlant", "DCMotorTask"]
 
 STEP_TIME, LOAD_TIME = 0.5, 4.0
+TARGET = 1.0  # rad/s: the reference step
 
 
 class DCMotorPhysics(Physics):
@@ -115,49 +118,31 @@ class DCMotorParameters(Parameters):
     timestep: float = quantity(0.001, "s", "physics time step", group="numerics", low=1e-6, high=0.01)
 
 
-class DCMotorLab(Lab[DCMotorParameters]):
-    """A DC motor and flywheel under PID speed control (thesis Lab 1)."""
+class DCMotorPlant(MujocoPlantModel[DCMotorParameters]):
+    """The motor and flywheel: the MJCF with the circuit (reglab's plugin or MuJoCo's native motor)."""
 
-    name = "dc_motor"
-    title = "DC motor speed control with PID (thesis 3.2)"
     mjcf = "dc_motor.xml"
     physics_class = DCMotorPhysics
-    parameter_type = DCMotorParameters
-    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"ctms": {}}
-    default_parameter_set = "ctms"
-    default_scenario = "step"
-    picture_view = (90.0, -35.0, 1.0)
-    variations = Variations(parameters={"J": 0.1, "b": 0.1, "K": 0.1, "R": 0.1, "L": 0.1})
     operating_point_descriptions: ClassVar[Mapping[str, str]] = {"rest": "at rest, no current, no voltage"}
-    defined_metrics = (
-        Metric("settling_time", "s", "2 % settling of the true speed after the reference step, from the step"),
-        Metric("overshoot", "%", "overshoot of the reference step, in % of the step"),
-        Metric("steady_state_error", "%", "|mean(r - w)| over [3, 4] s, before the load, in % of the step"),
-        Metric("load_steady_state_error", "%", "|mean(r - w)| over the last second, load on, in % of the step"),
-        Metric("load_dip", "rad/s", "largest drop of the speed below the reference after the load step"),
-        Metric("peak_voltage", "V", "largest |V|"),
-    )
 
     @property
     def plugins(self) -> bool:
         """Whether the model needs reglab's C plugins (``motor = plugin``)."""
         return self.params.motor == "plugin"
 
-    # ------------------------------------------------------------------ model
-    def edit_model(self, spec: mujoco.MjSpec) -> None:
+    def edit_model(self, mjcf: ModelSpec) -> None:
         p = self.params
-        spec.option.timestep = p.timestep
-        spec.body("flywheel").inertia = [0.6 * p.J, 0.6 * p.J, p.J]
-        spec.joint("hinge").damping = [p.b, 0.0, 0.0]  # linear viscous friction -b w
-        spec.actuator("motor").ctrlrange = [-p.supply_voltage, p.supply_voltage]
-        make_dc_motor(spec, "motor", resistance=p.R, inductance=p.L, motorconst=p.K, kind=p.motor)
+        mjcf.option.timestep = p.timestep
+        mjcf.body("flywheel").inertia = [0.6 * p.J, 0.6 * p.J, p.J]
+        mjcf.joint("hinge").damping = [p.b, 0.0, 0.0]  # linear viscous friction -b w
+        mjcf.actuator("motor").ctrlrange = [-p.supply_voltage, p.supply_voltage]
+        make_dc_motor(mjcf.spec, "motor", resistance=p.R, inductance=p.L, motorconst=p.K, kind=p.motor)
 
-    # ------------------------------------------------------------------ ports
     def make_states(self) -> Sequence[StatePort]:
         return (
-            StatePort("theta", "rad", "flywheel angle", -1e9, 1e9),
-            StatePort("omega", "rad/s", "flywheel speed", -1e5, 1e5),
-            StatePort("current", "A", "armature current", -1e6, 1e6),
+            StatePort("theta", "rad", "flywheel angle", -1e9, 1e9, joint="hinge"),
+            StatePort("omega", "rad/s", "flywheel speed", -1e5, 1e5, joint="hinge", quantity="velocity"),
+            StatePort("current", "A", "armature current", -1e6, 1e6, actuator="motor"),
         )
 
     def make_inputs(self) -> Sequence[InputPort]:
@@ -174,7 +159,13 @@ class DCMotorLab(Lab[DCMotorParameters]):
         p = self.params
         return [p.K], [p.J * p.L, p.J * p.R + p.b * p.L, p.b * p.R + p.K**2]
 
-    # -------------------------------------------------------------- scenarios
+
+class DCMotorTask(Task[DCMotorParameters]):
+    """A speed step, then a load torque (``step``), under CTMS's specification."""
+
+    default_scenario = "step"
+    variations = Variations(parameters={"J": 0.1, "b": 0.1, "K": 0.1, "R": 0.1, "L": 0.1})
+
     def make_scenarios(self) -> Mapping[str, Scenario]:
         spec = Spec(
             (
@@ -195,7 +186,6 @@ class DCMotorLab(Lab[DCMotorParameters]):
             ),
         }
 
-    # ---------------------------------------------------------------- control
     def default_controller(self, scenario: Scenario) -> PID:
         p = self.params
         return PID(
@@ -213,25 +203,72 @@ class DCMotorLab(Lab[DCMotorParameters]):
         e = state[1] - reference[0]
         return float(e * e + 1e-4 * inputs[0] ** 2)
 
-    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+    # The step response is judged before the load, the load's rejection after it; a run cut short before
+    # the load measures none of them.
+    @metric("s", "2 % settling of the true speed after the reference step, from the step")
+    def settling_time(self, trajectory: Trajectory, scenario: Scenario) -> float:
         t, w = trajectory.time, trajectory["state.omega"]
-        target = 1.0
         if t[-1] < LOAD_TIME:
-            return {m.name: math.nan for m in self.metric_definitions()}
+            return math.nan
         before_load = t < LOAD_TIME
-        loaded = t >= LOAD_TIME
-        settled = t[-1] >= LOAD_TIME + 1.0
-        return {
-            "settling_time": settling_time(t[before_load], w[before_load], target, initial=0.0, t_step=STEP_TIME),
-            "overshoot": overshoot(t[before_load], w[before_load], target, initial=0.0, t_step=STEP_TIME),
-            "steady_state_error": 100 * abs(steady_state_error(t, w, target, window=1.0, end=LOAD_TIME)) / target,
-            "load_steady_state_error": 100 * abs(steady_state_error(t, w, target, window=1.0)) / target
-            if settled
-            else math.nan,
-            "load_dip": float(target - w[loaded].min()),
-            "peak_voltage": float(np.abs(trajectory["input.voltage"]).max()),
-        }
+        return settling_time(t[before_load], w[before_load], TARGET, initial=0.0, t_step=STEP_TIME)
+
+    @metric("%", "overshoot of the reference step, in % of the step")
+    def overshoot(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t, w = trajectory.time, trajectory["state.omega"]
+        if t[-1] < LOAD_TIME:
+            return math.nan
+        before_load = t < LOAD_TIME
+        return overshoot(t[before_load], w[before_load], TARGET, initial=0.0, t_step=STEP_TIME)
+
+    @metric("%", "|mean(r - w)| over [3, 4] s, before the load, in % of the step")
+    def steady_state_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t, w = trajectory.time, trajectory["state.omega"]
+        if t[-1] < LOAD_TIME:
+            return math.nan
+        return 100 * abs(steady_state_error(t, w, TARGET, window=1.0, end=LOAD_TIME)) / TARGET
+
+    @metric("%", "|mean(r - w)| over the last second, load on, in % of the step")
+    def load_steady_state_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t, w = trajectory.time, trajectory["state.omega"]
+        if t[-1] < LOAD_TIME + 1.0:
+            return math.nan
+        return 100 * abs(steady_state_error(t, w, TARGET, window=1.0)) / TARGET
+
+    @metric("rad/s", "largest drop of the speed below the reference after the load step")
+    def load_dip(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t, w = trajectory.time, trajectory["state.omega"]
+        if t[-1] < LOAD_TIME:
+            return math.nan
+        return float(TARGET - w[t >= LOAD_TIME].min())
+
+    @metric("V", "largest |V|")
+    def peak_voltage(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        if trajectory.time[-1] < LOAD_TIME:
+            return math.nan
+        return float(np.abs(trajectory["input.voltage"]).max())
+
+
+class DCMotorPresentation(Presentation):
+    """The supply's limits beside the voltage; the picture from above."""
+
+    picture_view = (90.0, -35.0, 1.0)
 
     def lines(self, scenario: Scenario) -> Sequence[Line]:
         supply = self.params.supply_voltage
         return (Line("supply_upper", "input.voltage", supply), Line("supply_lower", "input.voltage", -supply))
+
+
+class DCMotorLab(Lab[DCMotorParameters]):
+    """A DC motor and flywheel under PID speed control (thesis Lab 1)."""
+
+    name = "dc_motor"
+    title = "DC motor speed control with PID (thesis 3.2)"
+    parameter_type = DCMotorParameters
+    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"ctms": {}}
+    default_parameter_set = "ctms"
+    plant_type = DCMotorPlant
+    task_type = DCMotorTask
+    plant: DCMotorPlant
+    task: DCMotorTask
+    presentation_type = DCMotorPresentation

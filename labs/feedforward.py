@@ -66,7 +66,7 @@ import math
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar, cast
 
 import control
 import numpy as np
@@ -74,12 +74,14 @@ from reglab.analysis import observable_canonical_form, steady_state_error, step_
 from reglab.controllers import ReferenceFeedforward, SampledBlock
 
 from reglab.errors import ReglabError
-from reglab.model.lab import Variations
-from reglab.model.lti import LtiLab
+from reglab.model.lab import Lab
+from reglab.model.lti import LtiPlantModel
 from reglab.model.parameters import Parameters, quantity
 from reglab.model.ports import InputPort, Port, ReferencePort, StatePort
+from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, Reference, Scenario
-from reglab.model.spec import Bound, Metric, OvershootLimit, Requirement, SettlingBand, Spec
+from reglab.model.spec import Bound, OvershootLimit, Requirement, SettlingBand, Spec
+from reglab.model.task import Task, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 from reglab.validation import number
 
@@ -142,52 +144,8 @@ class FeedforwardScenario(Scenario):
     feedforward: bool = True
 
 
-class FeedforwardLab(LtiLab[FeedforwardParameters]):
-    """PID with a reference model and feedforward on the thesis's third-order plant (thesis Lab 2)."""
-
-    name = "feedforward"
-    title = "feedforward from the reference signal: PID, reference model Gm and Ff = Gm / G (thesis 3.3)"
-    parameter_type = FeedforwardParameters
-    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"thesis": {}}
-    default_parameter_set = "thesis"
-    default_scenario = "feedforward"
-    # The model error the feedforward is designed around: the true plant's gain.
-    variations = Variations(parameters={"plant_gain": 0.1})
-    max_duration = 1e4
-    defined_metrics = (
-        Metric("overshoot", "%", "largest excursion of the true output beyond the step, in % of the step"),
-        Metric("settling_time", "s", "2 % settling of the true output after the step, from the step"),
-        Metric("rise_time", "s", "10 % to 90 % of the step"),
-        Metric("steady_state_error", "", "|mean(r - y)| over the last 1 s"),
-        Metric("model_error_max", "", "largest |Gm r - y| after the step"),
-        Metric("peak_input", "", "largest |u|"),
-    )
-
-    # ------------------------------------------------------------ the blocks
-    def plant_model(self) -> control.TransferFunction:
-        """G, the model the feedforward is designed from."""
-        return control.tf(list(PLANT_NUM), list(PLANT_DEN))
-
-    def pid(self) -> control.StateSpace:
-        """F in observable canonical form (biproper: direct term kp + kd / tf)."""
-        p = self.params
-        return observable_canonical_form(*_pid_polynomials(p.kp, p.ki, p.kd, p.tf))
-
-    def reference_model(self) -> control.StateSpace:
-        """Gm = wm^2 / (s^2 + 2 zeta wm s + wm^2) in observable canonical form."""
-        wm, zeta = self.params.wm, self.params.zeta_m
-        return observable_canonical_form([wm**2], [1.0, 2 * zeta * wm, wm**2])
-
-    def feedforward_polynomials(self) -> tuple[np.ndarray, np.ndarray]:
-        """Ff = Gm / G as ``(num, den)``, normalized to a monic denominator."""
-        wm, zeta = self.params.wm, self.params.zeta_m
-        num = np.polymul([wm**2], PLANT_DEN)
-        den = np.polymul([1.0, 2 * zeta * wm, wm**2], PLANT_NUM)
-        return num / den[0], den / den[0]
-
-    def feedforward(self) -> control.StateSpace:
-        """Ff in the thesis's observable canonical form (3.3.1)."""
-        return observable_canonical_form(*self.feedforward_polynomials())
+class FeedforwardPlant(LtiPlantModel[FeedforwardParameters]):
+    """The thesis's third-order plant G (its gain the rig's, plant_gain) in observable canonical form."""
 
     def make_system(self) -> control.StateSpace:
         k = self.params.plant_gain
@@ -216,8 +174,10 @@ class FeedforwardLab(LtiLab[FeedforwardParameters]):
 
     def derived_computation(self, episode: Episode) -> Callable[[Trajectory, int, int], np.ndarray]:
         # Gm r exactly at the samples: the reference is piecewise constant between them, so the
-        # zero-order-hold discretization of Gm is exact there.  Block by block, its state carried on.
-        block = SampledBlock(self.reference_model(), episode.sample_time)
+        # zero-order-hold discretization of Gm is exact there.  Block by block, its state carried on.  Gm is
+        # the controller's design (the run's lab's task), not the plant's.
+        task = cast(FeedforwardTask, episode.lab.task)
+        block = SampledBlock(task.reference_model(), episode.sample_time)
         c = np.asarray(self.system.C)[0]
 
         def compute(trajectory: Trajectory, start: int, stop: int) -> np.ndarray:
@@ -226,6 +186,40 @@ class FeedforwardLab(LtiLab[FeedforwardParameters]):
             return np.column_stack([model, model - y])
 
         return compute
+
+
+class FeedforwardTask(Task[FeedforwardParameters]):
+    """A reference step with the reference model and feedforward (``feedforward``), and with the PID alone."""
+
+    default_scenario = "feedforward"
+    # The model error the feedforward is designed around: the true plant's gain.
+    variations = Variations(parameters={"plant_gain": 0.1})
+
+    # ------------------------------------------------------------ the blocks
+    def design_model(self) -> control.TransferFunction:
+        """G, the model the feedforward is designed from."""
+        return control.tf(list(PLANT_NUM), list(PLANT_DEN))
+
+    def pid(self) -> control.StateSpace:
+        """F in observable canonical form (biproper: direct term kp + kd / tf)."""
+        p = self.params
+        return observable_canonical_form(*_pid_polynomials(p.kp, p.ki, p.kd, p.tf))
+
+    def reference_model(self) -> control.StateSpace:
+        """Gm = wm^2 / (s^2 + 2 zeta wm s + wm^2) in observable canonical form."""
+        wm, zeta = self.params.wm, self.params.zeta_m
+        return observable_canonical_form([wm**2], [1.0, 2 * zeta * wm, wm**2])
+
+    def feedforward_polynomials(self) -> tuple[np.ndarray, np.ndarray]:
+        """Ff = Gm / G as ``(num, den)``, normalized to a monic denominator."""
+        wm, zeta = self.params.wm, self.params.zeta_m
+        num = np.polymul([wm**2], PLANT_DEN)
+        den = np.polymul([1.0, 2 * zeta * wm, wm**2], PLANT_NUM)
+        return num / den[0], den / den[0]
+
+    def feedforward(self) -> control.StateSpace:
+        """Ff in the thesis's observable canonical form (3.3.1)."""
+        return observable_canonical_form(*self.feedforward_polynomials())
 
     # -------------------------------------------------------------- scenarios
     def make_scenarios(self) -> Mapping[str, Scenario]:
@@ -263,38 +257,71 @@ class FeedforwardLab(LtiLab[FeedforwardParameters]):
 
     # ---------------------------------------------------------------- control
     def default_controller(self, scenario: Scenario) -> ReferenceFeedforward:
-        low, high = self.input_limits
+        low, high = self.plant.input_limits
         return ReferenceFeedforward(
             self.pid(),
             self.reference_model(),
             self.feedforward(),
-            self.control_period,
+            float(self.params.control_period),
             feedforward=not isinstance(scenario, FeedforwardScenario) or scenario.feedforward,
             input_limits=(float(low[0]), float(high[0])),
         )
 
     def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
-        e = float(reference[0] - np.asarray(self.system.C)[0] @ state)
+        e = float(reference[0] - np.asarray(self.plant.system.C)[0] @ state)  # type: ignore[attr-defined]
         return e * e
 
-    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+    def _step_info(self, trajectory: Trajectory, scenario: Scenario) -> Any:
+        """The step's information on the true output (x1 = y in observable canonical form), or None for a run cut
+        short (--duration) before the step has had time to act."""
         t = trajectory.time
-        y = trajectory["state.x1"]  # the true output (x1 = y in observable canonical form)
+        y = trajectory["state.x1"]
         t_step, (target,) = scenario.reference.steps[0]
-        if t[-1] < t_step + 1.0:  # cut short (--duration) before the step has had time to act
-            return {m.name: math.nan for m in self.metric_definitions()}
+        if t[-1] < t_step + 1.0:
+            return None
         before = t < t_step - 1e-12
         initial = float(y[before][-1]) if before.any() else 0.0
-        info = step_info(t, y, target, initial=initial, t_step=t_step, band=0.02)
-        after = t >= t_step
-        return {
-            "overshoot": info.overshoot,
-            "settling_time": info.settling_time,
-            "rise_time": info.rise_time,
-            "steady_state_error": abs(steady_state_error(t, y, target, window=1.0)),
-            "model_error_max": float(np.max(np.abs(trajectory["derived.model_error"][after]))),
-            "peak_input": float(np.max(np.abs(trajectory["input.u"]))),
-        }
+        return step_info(t, y, target, initial=initial, t_step=t_step, band=0.02)
+
+    @metric("%", "largest excursion of the true output beyond the step, in % of the step")
+    def overshoot(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        info = self._step_info(trajectory, scenario)
+        return math.nan if info is None else info.overshoot
+
+    @metric("s", "2 % settling of the true output after the step, from the step")
+    def settling_time(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        info = self._step_info(trajectory, scenario)
+        return math.nan if info is None else info.settling_time
+
+    @metric("s", "10 % to 90 % of the step")
+    def rise_time(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        info = self._step_info(trajectory, scenario)
+        return math.nan if info is None else info.rise_time
+
+    @metric("", "|mean(r - y)| over the last 1 s")
+    def steady_state_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t_step, (target,) = scenario.reference.steps[0]
+        if trajectory.time[-1] < t_step + 1.0:
+            return math.nan
+        return abs(steady_state_error(trajectory.time, trajectory["state.x1"], target, window=1.0))
+
+    @metric("", "largest |Gm r - y| after the step")
+    def model_error_max(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t_step, _ = scenario.reference.steps[0]
+        if trajectory.time[-1] < t_step + 1.0:
+            return math.nan
+        return float(np.max(np.abs(trajectory["derived.model_error"][trajectory.time >= t_step])))
+
+    @metric("", "largest |u|")
+    def peak_input(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t_step, _ = scenario.reference.steps[0]
+        if trajectory.time[-1] < t_step + 1.0:
+            return math.nan
+        return float(np.max(np.abs(trajectory["input.u"])))
+
+
+class FeedforwardPresentation(Presentation):
+    """The output beside the reference and the reference model's response; the input's two parts."""
 
     def panels(self) -> list[tuple[str, list[str]]]:
         return [
@@ -303,6 +330,22 @@ class FeedforwardLab(LtiLab[FeedforwardParameters]):
             ("input u = feedback + feedforward", ["input.u", "signal.feedback", "signal.feedforward"]),
             ("plant states", ["state.x1", "state.x2", "state.x3"]),
         ]
+
+
+class FeedforwardLab(Lab[FeedforwardParameters]):
+    """PID with a reference model and feedforward on the thesis's third-order plant (thesis Lab 2)."""
+
+    name = "feedforward"
+    title = "feedforward from the reference signal: PID, reference model Gm and Ff = Gm / G (thesis 3.3)"
+    parameter_type = FeedforwardParameters
+    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"thesis": {}}
+    default_parameter_set = "thesis"
+    max_duration = 1e4
+    plant_type = FeedforwardPlant
+    task_type = FeedforwardTask
+    plant: FeedforwardPlant
+    task: FeedforwardTask
+    presentation_type = FeedforwardPresentation
 
 
 # ------------------------------------------------------------ the naive way

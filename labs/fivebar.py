@@ -161,17 +161,19 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
-import mujoco
 import numpy as np
 from reglab.controllers.task_space import JacobianTaskSpacePID, TaskSpacePID, ThesisTaskSpacePID, closed_chain_jacobian
 
 from reglab.errors import ReglabError
-from reglab.model.lab import Lab, Variations
+from reglab.model.lab import Lab
 from reglab.model.parameters import Parameters, choice, quantity
 from reglab.model.physics import Physics
+from reglab.model.plant import ModelSpec, MujocoPlantModel
 from reglab.model.ports import InputPort, OutputPort, Port, ReferencePort, StatePort
+from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, Reference, Scenario
-from reglab.model.spec import AfterEachStep, Bound, Metric, Requirement, Spec
+from reglab.model.spec import AfterEachStep, Bound, Requirement, Spec
+from reglab.model.task import Task, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
 __all__ = [
@@ -471,102 +473,63 @@ class FiveBarParameters(Parameters):
             )
 
 
-class FiveBarLab(Lab[FiveBarParameters]):
-    """The thesis's robot arm: a closed loop of four bars driven at the base, tip under task-space PID (Lab 5)."""
+class FiveBarPlant(MujocoPlantModel[FiveBarParameters]):
+    """The five-bar linkage, its loop closed by an equality constraint, assembled analytically."""
 
-    name = "fivebar"
-    title = "robot arm, a closed kinematic loop: task-space PID through H^-1 (thesis 3.6)"
     mjcf = "fivebar.xml"
     physics_class = FiveBarPhysics
-    parameter_type = FiveBarParameters
-    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {
-        # Hagernäs's arm: 1 m bars of 0.1 m square steel (77 kg each); gains for three poles at -2.5 rad/s.
-        "thesis": {},
-        # A desk-sized arm: 15 cm and 20 cm aluminium bars, 2 cm square; gains for three poles at -8 rad/s.
-        "desk": {
-            "L1": 0.15,
-            "L2": 0.2,
-            "width": 0.02,
-            "density": 2700.0,
-            "torque_limit": 4.0,
-            "start_y": 0.275624267,
-            "target_x": 0.08,
-            "target_y": 0.2,
-            "square_y": 0.22,
-            "square_side": 0.08,
-            "dwell": 3.0,
-            "time_bound": 2.0,
-            "K2": 2.0,
-            "Ti": 0.375,
-            "Td": 0.125,
-            "Tf": 0.0125,
-        },
-    }
-    default_parameter_set = "thesis"
-    default_scenario = "reach"
-    picture_view = (90.0, -89.0, 0.9)  # a planar mechanism: seen from above
-    variations = Variations(
-        parameters={"L1": 0.1, "L2": 0.1, "width": 0.1, "density": 0.1},
-        initial_state={"v1": 0.02, "v2": 0.02},
-    )
-    max_duration = 1e4
+    # The keyframes are the tip at the reach's start and target.
+    also_reads = ("start_x", "start_y", "target_x", "target_y")
     operating_point_descriptions: ClassVar[Mapping[str, str]] = {
         "start": "at rest with the tip at the reach scenario's start (start_x, start_y)",
         "target": "at rest with the tip at the reach scenario's target (target_x, target_y)",
     }
-    defined_metrics = (
-        Metric("time_to_target", "s", "latest entry into 1 mm of each target, for good, after the target is set"),
-        Metric("final_error", "m", "largest distance from a target when the next one is set (or the run ends)"),
-        Metric("peak_loop_violation", "m", "largest distance between the two ends of the loop at the tip"),
-        Metric("peak_torque", "N m", "largest |M1|, |M2|"),
-        Metric("branch_changes", "", "times the loop left its branch"),
-        Metric("damped_fraction", "", "fraction of samples with damped least squares on (NaN: not reported)"),
-        Metric("saturated_fraction", "", "fraction of samples with the torques scaled down (NaN: not reported)"),
-        Metric("min_rcond", "", "smallest s_min / s_max of the inverted matrix (NaN: not reported)"),
-    )
 
     # ------------------------------------------------------------------ model
-    def edit_model(self, spec: mujoco.MjSpec) -> None:
+    def edit_model(self, mjcf: ModelSpec) -> None:
         p = self.params
         L1, L2, w = p.L1, p.L2, p.width
-        spec.option.timestep = p.timestep
+        mjcf.option.timestep = p.timestep
         # Bars stacked one width apart in z: link1, outer1, outer2, link2 from the bottom.
         for name, length, level in (("link1", L1, -1.5), ("outer1", L2, -0.5), ("outer2", L2, 0.5), ("link2", L1, 1.5)):
-            geom = spec.geom(name)
+            geom = mjcf.geom(name)
             geom.size = [length / 2, w / 2, w / 2]
             geom.pos = [length / 2, 0.0, level * w]
             geom.density = p.density
         for k in (1, 2):
-            spec.body(f"outer{k}").pos = [L1, 0.0, 0.0]
-            spec.site(f"elbow{k}").pos = [L1, 0.0, 0.0]
-            spec.site(f"tip{k}").pos = [L2, 0.0, 0.0]
+            mjcf.body(f"outer{k}").pos = [L1, 0.0, 0.0]
+            mjcf.site(f"elbow{k}").pos = [L1, 0.0, 0.0]
+            mjcf.site(f"tip{k}").pos = [L2, 0.0, 0.0]
         for site in ("elbow1", "elbow2", "tip1", "tip2"):
-            spec.site(site).size = [0.3 * w, 0.0, 0.0]
-        pivot = spec.geom("pivot")
+            mjcf.site(site).size = [0.3 * w, 0.0, 0.0]
+        pivot = mjcf.geom("pivot")
         pivot.size = [0.6 * w, 2.2 * w, 0.0]
-        floor = spec.geom("floor")
+        floor = mjcf.geom("floor")
         floor.size = [1.5 * (L1 + L2), 1.5 * (L1 + L2), 0.1]
         floor.pos = [0.0, 0.0, -3.0 * w]
         for motor in ("M1", "M2"):
-            spec.actuator(motor).ctrlrange = [-p.torque_limit, p.torque_limit]
+            mjcf.actuator(motor).ctrlrange = [-p.torque_limit, p.torque_limit]
         # The operating points are the tip at the reach's start and target; a point outside the workspace
         # has none (the scenario that uses it says why).
         for name, x, y in (("start", p.start_x, p.start_y), ("target", p.target_x, p.target_y)):
-            key = spec.key(name)
+            key = mjcf.key(name)
             try:
                 key.qpos = list(self.qpos_at_tip(x, y))
             except ReglabError:
-                spec.delete(key)
+                mjcf.delete(key)
 
     # ------------------------------------------------------------------ ports
     def make_states(self) -> Sequence[StatePort]:
         angles = (
-            StatePort("v1", "rad", "driven link 1's angle from +x", -1e3, 1e3),
-            StatePort("e1", "rad", "outer link 1's angle relative to driven link 1", -1e3, 1e3),
-            StatePort("v2", "rad", "driven link 2's angle from +x", -1e3, 1e3),
-            StatePort("e2", "rad", "outer link 2's angle relative to driven link 2", -1e3, 1e3),
+            StatePort("v1", "rad", "driven link 1's angle from +x", -1e3, 1e3, joint="v1"),
+            StatePort("e1", "rad", "outer link 1's angle relative to driven link 1", -1e3, 1e3, joint="e1"),
+            StatePort("v2", "rad", "driven link 2's angle from +x", -1e3, 1e3, joint="v2"),
+            StatePort("e2", "rad", "outer link 2's angle relative to driven link 2", -1e3, 1e3, joint="e2"),
         )
-        rates = tuple(StatePort(f"{s.name}_dot", "rad/s", f"rate of {s.name}", -1e4, 1e4) for s in angles)
+        rates = tuple(
+            StatePort(f"{s.name}_dot", "rad/s", f"rate of {s.name}", -1e4, 1e4, joint=s.joint, quantity="velocity")
+            for s in angles
+        )
         return angles + rates
 
     def make_inputs(self) -> Sequence[InputPort]:
@@ -598,6 +561,52 @@ class FiveBarLab(Lab[FiveBarParameters]):
         v1, v2 = angles_from_tip(x, y, p.L1, p.L2, p.branch)
         return assemble(v1, v2, p.L1, p.L2, p.branch)
 
+    def triple_pole_gains(self, omega: float, qpos: np.ndarray | None = None) -> dict[str, float]:
+        """PID gains that put the closed loop's three poles at ``-omega`` (rad/s) for the heavier mode at ``qpos``.
+
+        Through the exact ``J^-1`` the loop near a target is, mode by mode of the
+        reduced inertia M (eigenvalue ``m``), ``m s^3 + K2 Td s^2 + K2 s + K2 / Ti``;
+        ``(s + omega)^3`` gives ``K2 = 3 m omega^2``, ``Td = 1 / omega``,
+        ``Ti = 3 / omega``.  The lighter mode then has faster, still well-damped
+        poles.  ``qpos`` defaults to the start of the scenarios.
+        """
+        p = self.params
+        if qpos is None:
+            qpos = np.asarray(self.operating_point(None).qpos)
+        heavy = float(np.linalg.eigvalsh(reduced_inertia(qpos, p.L1, p.L2, p.width, p.density))[-1])
+        return {"K2": 3 * heavy * omega**2, "Td": 1 / omega, "Ti": 3 / omega}
+
+    def derived_signals(self) -> Sequence[Port]:
+        return (
+            Port("tip_x", "m", "true tip x (end of outer link 1)"),
+            Port("tip_y", "m", "true tip y"),
+            Port("tip_error", "m", "distance from the true tip to the target"),
+            Port("loop_violation", "m", "distance between the ends of the two outer links"),
+            Port("branch", "", "+1 left, -1 right: sign of (p2 - p1) x (p3 - p1)"),
+        )
+
+    def derived_computation(self, episode: Episode) -> Callable[[Trajectory, int, int], np.ndarray]:
+        return self._derived
+
+    def _derived(self, trajectory: Trajectory, start: int, stop: int) -> np.ndarray:
+        p = self.params
+        points = loop_points(trajectory.values("state")[start:stop, :4], p.L1, p.L2)
+        tip = points["tip1"]
+        error = np.hypot(*(tip - trajectory.values("reference")[start:stop]).T)
+        violation = np.hypot(*(points["tip1"] - points["tip2"]).T)
+        branch = np.sign(_cross(points["p2"] - points["p1"], tip - points["p1"]))
+        return np.column_stack([tip, error, violation, branch])
+
+
+class FiveBarTask(Task[FiveBarParameters]):
+    """One target (``reach``) and a square of them (``waypoints``), under the thesis's task-space PID."""
+
+    default_scenario = "reach"
+    variations = Variations(
+        parameters={"L1": 0.1, "L2": 0.1, "width": 0.1, "density": 0.1},
+        initial_state={"v1": 0.02, "v2": 0.02},
+    )
+
     def initial_state(self, scenario: Scenario) -> np.ndarray:
         """The start, assembled analytically on the lab's branch so that the loop is closed at t = 0.
 
@@ -610,8 +619,8 @@ class FiveBarLab(Lab[FiveBarParameters]):
         p = self.params
         L1, L2 = p.L1, p.L2
         given = dict(scenario.initial_state)
-        self.scenario_state(np.zeros(len(self.states)), scenario)  # refuses a state name the arm does not have
-        default = self.operating_point(None).qpos
+        self.scenario_state(np.zeros(len(self.plant.states)), scenario)  # refuses a state name the arm does not have
+        default = self.plant.operating_point(None).qpos
         v1 = float(given.get("v1", default[0] if default is not None else 0.0))
         v2 = float(given.get("v2", default[2] if default is not None else 0.0))
         qpos = assemble(v1, v2, L1, L2, p.branch)
@@ -690,7 +699,7 @@ class FiveBarLab(Lab[FiveBarParameters]):
             )
 
         def at(point: np.ndarray) -> dict[str, float]:
-            qpos = self.qpos_at_tip(*point)
+            qpos = self.plant.qpos_at_tip(*point)  # type: ignore[attr-defined]
             return {"v1": float(qpos[0]), "v2": float(qpos[2])}
 
         return {
@@ -724,24 +733,9 @@ class FiveBarLab(Lab[FiveBarParameters]):
             p.Ti,
             p.Td,
             Tf=p.Tf,
-            torque_limits=self.input_limits,
+            torque_limits=self.plant.input_limits,
             dls_threshold=p.dls_threshold,
         )
-
-    def triple_pole_gains(self, omega: float, qpos: np.ndarray | None = None) -> dict[str, float]:
-        """PID gains that put the closed loop's three poles at ``-omega`` (rad/s) for the heavier mode at ``qpos``.
-
-        Through the exact ``J^-1`` the loop near a target is, mode by mode of the
-        reduced inertia M (eigenvalue ``m``), ``m s^3 + K2 Td s^2 + K2 s + K2 / Ti``;
-        ``(s + omega)^3`` gives ``K2 = 3 m omega^2``, ``Td = 1 / omega``,
-        ``Ti = 3 / omega``.  The lighter mode then has faster, still well-damped
-        poles.  ``qpos`` defaults to the start of the scenarios.
-        """
-        p = self.params
-        if qpos is None:
-            qpos = np.asarray(self.operating_point(None).qpos)
-        heavy = float(np.linalg.eigvalsh(reduced_inertia(qpos, p.L1, p.L2, p.width, p.density))[-1])
-        return {"K2": 3 * heavy * omega**2, "Td": 1 / omega, "Ti": 3 / omega}
 
     def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
         """``|tip - target|^2 / (L1 + L2)^2 + 0.01 |u|^2 / torque_limit^2`` (dimensionless; minus the dm_env reward)."""
@@ -749,27 +743,6 @@ class FiveBarLab(Lab[FiveBarParameters]):
         tip = loop_points(np.asarray(state[:4]), p.L1, p.L2)["tip1"]
         error = float(np.sum((tip - np.asarray(reference)) ** 2)) / (p.L1 + p.L2) ** 2
         return error + 0.01 * float(np.sum(np.square(inputs))) / p.torque_limit**2
-
-    def derived_signals(self) -> Sequence[Port]:
-        return (
-            Port("tip_x", "m", "true tip x (end of outer link 1)"),
-            Port("tip_y", "m", "true tip y"),
-            Port("tip_error", "m", "distance from the true tip to the target"),
-            Port("loop_violation", "m", "distance between the ends of the two outer links"),
-            Port("branch", "", "+1 left, -1 right: sign of (p2 - p1) x (p3 - p1)"),
-        )
-
-    def derived_computation(self, episode: Episode) -> Callable[[Trajectory, int, int], np.ndarray]:
-        return self._derived
-
-    def _derived(self, trajectory: Trajectory, start: int, stop: int) -> np.ndarray:
-        p = self.params
-        points = loop_points(trajectory.values("state")[start:stop, :4], p.L1, p.L2)
-        tip = points["tip1"]
-        error = np.hypot(*(tip - trajectory.values("reference")[start:stop]).T)
-        violation = np.hypot(*(points["tip1"] - points["tip2"]).T)
-        branch = np.sign(_cross(points["p2"] - points["p1"], tip - points["p1"]))
-        return np.column_stack([tip, error, violation, branch])
 
     # -------------------------------------------------------------- metrics
     def target_segments(self, trajectory: Trajectory, scenario: Scenario) -> list[tuple[float, float, np.ndarray]]:
@@ -781,11 +754,10 @@ class FiveBarLab(Lab[FiveBarParameters]):
         ends = [*times[1:], t_end]
         return [(a, min(b, t_end), x) for a, b, x in zip(times, ends, targets, strict=True) if a <= trajectory.time[-1]]
 
-    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+    def _targets(self, trajectory: Trajectory, scenario: Scenario) -> tuple[float, list[float]]:
+        """The longest time to a target (inf: never held), and the distance from each target when the next one came."""
         t = trajectory.time
         error = trajectory["derived.tip_error"]
-        branch = trajectory["derived.branch"]
-        sign = BRANCHES[self.params.branch]
         worst, finals = 0.0, []
         for t0, t1, _ in self.target_segments(trajectory, scenario):
             inside = (t >= t0 - 1e-9) & (t < t1 - 1e-9)
@@ -799,18 +771,48 @@ class FiveBarLab(Lab[FiveBarParameters]):
                 took = float(ts[outside[-1] + 1] - t0)
             worst = max(worst, took)
             finals.append(float(es[-1]))
-        metrics = {
-            "time_to_target": worst,
-            "final_error": max(finals),
-            "peak_loop_violation": float(np.max(trajectory["derived.loop_violation"])),
-            "peak_torque": float(np.max(np.abs(trajectory.values("input")))),
-            "branch_changes": float(np.count_nonzero(np.diff(branch) != 0) + np.count_nonzero(branch[:1] != sign)),
-        }
-        reported = "signal.damping" in trajectory  # the task-space PIDs' singularity report
-        metrics["damped_fraction"] = float(np.mean(trajectory["signal.damping"] > 0)) if reported else math.nan
-        metrics["saturated_fraction"] = float(np.mean(trajectory["signal.saturation"] > 1)) if reported else math.nan
-        metrics["min_rcond"] = float(np.min(trajectory["signal.rcond"])) if reported else math.nan
-        return metrics
+        return worst, finals
+
+    @metric("s", "latest entry into 1 mm of each target, for good, after the target is set")
+    def time_to_target(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return self._targets(trajectory, scenario)[0]
+
+    @metric("m", "largest distance from a target when the next one is set (or the run ends)")
+    def final_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return max(self._targets(trajectory, scenario)[1])
+
+    @metric("m", "largest distance between the two ends of the loop at the tip")
+    def peak_loop_violation(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.max(trajectory["derived.loop_violation"]))
+
+    @metric("N m", "largest |M1|, |M2|")
+    def peak_torque(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.max(np.abs(trajectory.values("input"))))
+
+    @metric("", "times the loop left its branch")
+    def branch_changes(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        branch = trajectory["derived.branch"]
+        sign = BRANCHES[self.params.branch]
+        return float(np.count_nonzero(np.diff(branch) != 0) + np.count_nonzero(branch[:1] != sign))
+
+    # The task-space PIDs' singularity report (NaN for a controller that does not report it).
+    @metric("", "fraction of samples with damped least squares on (NaN: not reported)")
+    def damped_fraction(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.mean(trajectory["signal.damping"] > 0)) if "signal.damping" in trajectory else math.nan
+
+    @metric("", "fraction of samples with the torques scaled down (NaN: not reported)")
+    def saturated_fraction(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.mean(trajectory["signal.saturation"] > 1)) if "signal.damping" in trajectory else math.nan
+
+    @metric("", "smallest s_min / s_max of the inverted matrix (NaN: not reported)")
+    def min_rcond(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.min(trajectory["signal.rcond"])) if "signal.damping" in trajectory else math.nan
+
+
+class FiveBarPresentation(Presentation):
+    """The tip beside its target, the loop's closure and branch, the singularity handling; the loop drawn."""
+
+    picture_view = (90.0, -89.0, 0.9)  # a planar mechanism: seen from above
 
     def panels(self) -> list[tuple[str, list[str]]]:
         return [
@@ -873,7 +875,7 @@ class FiveBarLab(Lab[FiveBarParameters]):
         z = self._overlay_z()
         path = np.column_stack([trajectory["derived.tip_x"], trajectory["derived.tip_y"], np.full(len(trajectory), z)])
         rec.log("/world/tip_path", rr.LineStrips3D([path], colors=[[40, 160, 60]]), static=True)
-        segments = self.target_segments(trajectory, scenario)
+        segments = self.task.target_segments(trajectory, scenario)  # type: ignore[attr-defined]
         targets = np.array([[*x, z] for _, _, x in segments])
         rec.log(
             "/world/targets",
@@ -889,3 +891,41 @@ class FiveBarLab(Lab[FiveBarParameters]):
         circle = np.column_stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)])
         rims = [circle * [r, r, 0.0] + [0.0, 0.0, z] for r in workspace_annulus(p.L1, p.L2)]
         rec.log("/world/workspace", rr.LineStrips3D(rims, colors=[[120, 120, 120]]), static=True)
+
+
+class FiveBarLab(Lab[FiveBarParameters]):
+    """The thesis's robot arm: a closed loop of four bars driven at the base, tip under task-space PID (Lab 5)."""
+
+    name = "fivebar"
+    title = "robot arm, a closed kinematic loop: task-space PID through H^-1 (thesis 3.6)"
+    parameter_type = FiveBarParameters
+    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {
+        # Hagernäs's arm: 1 m bars of 0.1 m square steel (77 kg each); gains for three poles at -2.5 rad/s.
+        "thesis": {},
+        # A desk-sized arm: 15 cm and 20 cm aluminium bars, 2 cm square; gains for three poles at -8 rad/s.
+        "desk": {
+            "L1": 0.15,
+            "L2": 0.2,
+            "width": 0.02,
+            "density": 2700.0,
+            "torque_limit": 4.0,
+            "start_y": 0.275624267,
+            "target_x": 0.08,
+            "target_y": 0.2,
+            "square_y": 0.22,
+            "square_side": 0.08,
+            "dwell": 3.0,
+            "time_bound": 2.0,
+            "K2": 2.0,
+            "Ti": 0.375,
+            "Td": 0.125,
+            "Tf": 0.0125,
+        },
+    }
+    default_parameter_set = "thesis"
+    max_duration = 1e4
+    plant_type = FiveBarPlant
+    task_type = FiveBarTask
+    plant: FiveBarPlant
+    task: FiveBarTask
+    presentation_type = FiveBarPresentation

@@ -221,14 +221,17 @@ from reglab.controllers.swingup import (
 )
 
 from reglab.errors import ReglabError
-from reglab.model.lab import Lab, Variations
+from reglab.model.lab import Lab
 from reglab.model.linearity import comparison_scenario
 from reglab.model.parameters import Parameters, choice, quantity
 from reglab.model.physics import Physics
+from reglab.model.plant import ModelSpec, MujocoPlantModel
 from reglab.model.plugins import make_dc_motor
 from reglab.model.ports import InputPort, OutputPort, Port, StatePort
+from reglab.model.presentation import Presentation
 from reglab.model.scenario import Disturbance, Episode, Reference, Scenario
-from reglab.model.spec import Bound, FinalStretch, Line, Metric, Requirement, Spec
+from reglab.model.spec import Bound, FinalStretch, Line, Requirement, Spec
+from reglab.model.task import Task, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["FurutaLab", "FurutaParameters", "FurutaPhysics"]
@@ -418,118 +421,64 @@ class FurutaParameters(Parameters):
             )
 
 
-class FurutaLab(Lab[FurutaParameters]):
-    """Rotary (Furuta) pendulum: energy swing-up, supervisor, LQ balance (thesis Lab 6)."""
+class FurutaPlant(MujocoPlantModel[FurutaParameters]):
+    """The column, the arm and the pendulum, driven by a torque or the QUBE's DC motor."""
 
-    name = "furuta"
-    title = "rotary (Furuta) pendulum: energy swing-up and LQ balance (thesis 3.7)"
     mjcf = "furuta.xml"
     physics_class = FurutaPhysics
-    parameter_type = FurutaParameters
-    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {
-        "thesis": {},
-        "qube-servo-2": {
-            "arm_mass": QUBE_MR,
-            "arm_length": QUBE_LR,
-            "arm_inertia": QUBE_MR * QUBE_LR**2 / 3,
-            "pendulum_mass": QUBE_MP,
-            "pendulum_length": QUBE_LP,
-            "pendulum_inertia": QUBE_MP * QUBE_LP**2 / 12,
-            "pendulum_axial_inertia": QUBE_MP * QUBE_PENDULUM_RADIUS**2 / 2,
-            "column_inertia": QUBE_JM + QUBE_JH,
-            "column_mass": QUBE_HUB_MASS,
-            "column_height": 0.12,
-            "arm_damping": QUBE_DR,
-            "pendulum_damping": QUBE_DP,
-            "drive": "dcmotor",
-            "swingup_energy": "pendulum",
-            "upperElevel": 1.1,
-            "input_limit": 10.0,
-            "timestep": 1e-4,
-            "control_period": 0.002,
-            "q_input": 4.0,
-            "push": 0.006,
-        },
-    }
-    default_parameter_set = "thesis"
-    default_scenario = "swingup"
-    picture_view = (125.0, -20.0, 0.9)
-    variations = Variations(
-        parameters={
-            "arm_mass": 0.1,
-            "arm_length": 0.1,
-            "arm_inertia": 0.1,
-            "pendulum_mass": 0.1,
-            "pendulum_length": 0.1,
-            "pendulum_inertia": 0.1,
-            "arm_damping": 0.1,
-            "pendulum_damping": 0.1,
-            "motor_resistance": 0.1,
-            "motor_constant": 0.1,
-        },
-        initial_state={"x2": 0.02},
-    )
     operating_point_descriptions: ClassVar[Mapping[str, str]] = {
         "upright": "pendulum balanced upright, everything at rest (unstable equilibrium)",
         "hanging": "pendulum hanging down at rest (stable equilibrium)",
     }
-    defined_metrics = (
-        Metric("capture_time", "s", "the last switch to balance (the balance law holds from then to the end)"),
-        Metric("upright_hold", "s", "the final stretch with |x2| < 3 degrees"),
-        Metric("peak_command", "", "largest |commanded input|, before the actuator's clamp"),
-        Metric("falls", "", "falls back to swing-up"),
-        Metric("peak_arm_rate", "rad/s", "largest |x3|"),
-        Metric("arm_travel", "rad", "largest |x1 - x1(0)|"),
-    )
 
     # ------------------------------------------------------------------ model
-    def edit_model(self, spec: mujoco.MjSpec) -> None:
+    def edit_model(self, mjcf: ModelSpec) -> None:
         p = self.params
         H, L2, L3 = p.column_height, p.arm_length, p.pendulum_length
-        spec.option.gravity = [0.0, 0.0, -p.g]
-        spec.option.timestep = p.timestep
+        mjcf.option.gravity = [0.0, 0.0, -p.g]
+        mjcf.option.timestep = p.timestep
 
         # Rod 1 turns about its own axis: only its inertia about z acts.
-        rod1 = spec.body("rod1")
+        rod1 = mjcf.body("rod1")
         rod1.mass = p.column_mass
         rod1.ipos = [0.0, 0.0, H / 2]
         across = max(p.column_mass * H**2 / 12, p.column_inertia, 1e-12)
         rod1.inertia = [across, across, max(p.column_inertia, 1e-15)]
 
         # Rod 2 turns about the vertical through the fixed point A: its inertia about A is all that acts.
-        rod2 = spec.body("rod2")
+        rod2 = mjcf.body("rod2")
         rod2.pos = [0.0, 0.0, H]
         rod2.mass = p.arm_mass
         rod2.ipos = [0.0, 0.0, 0.0]
         # (About its own axis it never turns: any small value will do.)
         rod2.inertia = [1e-6 * p.arm_inertia, p.arm_inertia, p.arm_inertia]
 
-        rod3 = spec.body("rod3")
+        rod3 = mjcf.body("rod3")
         rod3.pos = [L2, 0.0, 0.0]
         rod3.mass = p.pendulum_mass
         rod3.ipos = [0.0, 0.0, L3 / 2]
         rod3.inertia = [p.pendulum_inertia, p.pendulum_inertia, max(p.pendulum_axial_inertia, 1e-15)]
         for name, z in (("B", 0.0), ("G3", L3 / 2), ("C", L3)):
-            spec.site(name).pos = [0.0, 0.0, z]
+            mjcf.site(name).pos = [0.0, 0.0, z]
 
-        spec.joint("arm").damping = [p.arm_damping, 0.0, 0.0]
-        spec.joint("pendulum").damping = [p.pendulum_damping, 0.0, 0.0]
+        mjcf.joint("arm").damping = [p.arm_damping, 0.0, 0.0]
+        mjcf.joint("pendulum").damping = [p.pendulum_damping, 0.0, 0.0]
 
         # Geoms are drawn to scale with the apparatus (visual only).
         scale = max(H, L2, L3)
-        spec.geom("rod1").size = [0.015 * scale, 0.015 * scale, H / 2]
-        spec.geom("rod1").pos = [0.0, 0.0, H / 2]
-        spec.geom("rod2").size = [L2 / 2, 0.012 * scale, 0.012 * scale]
-        spec.geom("rod2").pos = [L2 / 2, 0.0, 0.0]
-        spec.geom("rod3").size = [0.01 * scale, 0.01 * scale, L3 / 2]
-        spec.geom("rod3").pos = [0.0, 0.0, L3 / 2]
-        spec.geom("base").size = [0.12 * scale, 0.02 * scale, 0.0]
-        spec.geom("floor").size = [2.5 * scale, 2.5 * scale, 0.1]
-        spec.geom("floor").pos = [0.0, 0.0, -0.02 * scale]
+        mjcf.geom("rod1").size = [0.015 * scale, 0.015 * scale, H / 2]
+        mjcf.geom("rod1").pos = [0.0, 0.0, H / 2]
+        mjcf.geom("rod2").size = [L2 / 2, 0.012 * scale, 0.012 * scale]
+        mjcf.geom("rod2").pos = [L2 / 2, 0.0, 0.0]
+        mjcf.geom("rod3").size = [0.01 * scale, 0.01 * scale, L3 / 2]
+        mjcf.geom("rod3").pos = [0.0, 0.0, L3 / 2]
+        mjcf.geom("base").size = [0.12 * scale, 0.02 * scale, 0.0]
+        mjcf.geom("floor").size = [2.5 * scale, 2.5 * scale, 0.1]
+        mjcf.geom("floor").pos = [0.0, 0.0, -0.02 * scale]
 
-        drive = spec.actuator("drive")
+        drive = mjcf.actuator("drive")
         if p.drive == "dcmotor":
-            self.drive_with_dc_motor(spec)
+            self.drive_with_dc_motor(mjcf.spec)
         drive.ctrlrange = [-p.input_limit, p.input_limit]
 
     def drive_with_dc_motor(self, spec: mujoco.MjSpec) -> None:
@@ -560,13 +509,15 @@ class FurutaLab(Lab[FurutaParameters]):
     # ------------------------------------------------------------------ ports
     def make_states(self) -> Sequence[StatePort]:
         states = [
-            StatePort("x1", "rad", "arm angle (rod 2)", -1e4, 1e4),
-            StatePort("x2", "rad", "pendulum angle from the upward vertical (rod 3), not wrapped", -1e4, 1e4),
-            StatePort("x3", "rad/s", "arm rate", -1e3, 1e3),
-            StatePort("x4", "rad/s", "pendulum rate", -1e3, 1e3),
+            StatePort("x1", "rad", "arm angle (rod 2)", -1e4, 1e4, joint="arm"),
+            StatePort(
+                "x2", "rad", "pendulum angle from the upward vertical (rod 3), not wrapped", -1e4, 1e4, joint="pendulum"
+            ),
+            StatePort("x3", "rad/s", "arm rate", -1e3, 1e3, joint="arm", quantity="velocity"),
+            StatePort("x4", "rad/s", "pendulum rate", -1e3, 1e3, joint="pendulum", quantity="velocity"),
         ]
         if self.mujoco_model().na:
-            states.append(StatePort("current", "A", "DC motor armature current", -1e3, 1e3))
+            states.append(StatePort("current", "A", "DC motor armature current", -1e3, 1e3, actuator="drive"))
         return states
 
     def make_inputs(self) -> Sequence[InputPort]:
@@ -639,20 +590,6 @@ class FurutaLab(Lab[FurutaParameters]):
             )
         return plant
 
-    def energy_model(self) -> RotaryPendulumEnergy:
-        """The controller's energy model, from the parameters (independent of the MJCF)."""
-        p = self.params
-        m3, L2, l3 = p.pendulum_mass, p.arm_length, p.pendulum_length / 2
-        upright = p.column_inertia + p.arm_inertia + m3 * L2**2 + p.pendulum_axial_inertia
-        return RotaryPendulumEnergy(
-            upright_inertia=upright,
-            pivot_inertia=self.pendulum_pivot_inertia,
-            axial_inertia=p.pendulum_axial_inertia,
-            coupling=m3 * L2 * l3,
-            mgl=self.pendulum_mgl,
-            measure=p.swingup_energy,
-        )
-
     # ------------------------------------------------------------ derived signals
     def derived_signals(self) -> Sequence[Port]:
         return (
@@ -666,6 +603,18 @@ class FurutaLab(Lab[FurutaParameters]):
             Port("E_available", "J", "E - H^2 / (2 J0): the energy the pendulum can use on a free arm"),
             Port("E_pendulum", "J", "J_B x4^2 / 2 + V3: the pendulum's own energy in the arm's frame"),
         )
+
+    def energy_parameters(self) -> dict[str, float]:
+        """The closed-form energy model's parameters, from the parameters (independent of the MJCF)."""
+        p = self.params
+        m3, L2, l3 = p.pendulum_mass, p.arm_length, p.pendulum_length / 2
+        return {
+            "upright_inertia": p.column_inertia + p.arm_inertia + m3 * L2**2 + p.pendulum_axial_inertia,
+            "pivot_inertia": self.pendulum_pivot_inertia,
+            "axial_inertia": p.pendulum_axial_inertia,
+            "coupling": m3 * L2 * l3,
+            "mgl": self.pendulum_mgl,
+        }
 
     def energies(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
         """``[T1, T2, T3, V3, E, H, E_available, E_pendulum]`` at one state (see :meth:`energy_rows`)."""
@@ -681,18 +630,8 @@ class FurutaLab(Lab[FurutaParameters]):
         MuJoCo's own energy and mass matrix.
         """
         p = self.params
-        model = self.energy_model()
         w1 = X[:, 2]
-        energies = rotary_pendulum_energies(
-            X[:, 1],
-            w1,
-            X[:, 3],
-            upright_inertia=model.upright_inertia,
-            pivot_inertia=model.pivot_inertia,
-            axial_inertia=model.axial_inertia,
-            coupling=model.coupling,
-            mgl=model.mgl,
-        )
+        energies = rotary_pendulum_energies(X[:, 1], w1, X[:, 3], **self.energy_parameters())
         T1 = 0.5 * p.column_inertia * w1 * w1
         T2 = 0.5 * p.arm_inertia * w1 * w1
         T3 = energies["kinetic"] - T1 - T2
@@ -709,12 +648,41 @@ class FurutaLab(Lab[FurutaParameters]):
 
         return compute
 
+
+class FurutaTask(Task[FurutaParameters]):
+    """Swing up (``swingup``), stay up after a push (``balance``), and the linear model against MuJoCo."""
+
+    default_scenario = "swingup"
+    variations = Variations(
+        parameters={
+            "arm_mass": 0.1,
+            "arm_length": 0.1,
+            "arm_inertia": 0.1,
+            "pendulum_mass": 0.1,
+            "pendulum_length": 0.1,
+            "pendulum_inertia": 0.1,
+            "arm_damping": 0.1,
+            "pendulum_damping": 0.1,
+            "motor_resistance": 0.1,
+            "motor_constant": 0.1,
+        },
+        initial_state={"x2": 0.02},
+    )
+
+    def energy_model(self) -> RotaryPendulumEnergy:
+        """The swing-up's energy model: the plant's closed-form energies, pumping ``swingup_energy``."""
+        return RotaryPendulumEnergy(
+            **self.plant.energy_parameters(),  # type: ignore[attr-defined]
+            measure=self.params.swingup_energy,
+        )
+
     # -------------------------------------------------------------- scenarios
     def make_scenarios(self) -> Mapping[str, Scenario]:
-        p = self.params
+        p, plant = self.params, self.plant
+        assert isinstance(plant, FurutaPlant)
         limit = p.input_limit
         # Five periods of the hanging pendulum's small swings (about B, the arm held).
-        capture_bound = round(5 * 2 * math.pi * math.sqrt(self.pendulum_pivot_inertia / self.pendulum_mgl), 1)
+        capture_bound = round(5 * 2 * math.pi * math.sqrt(plant.pendulum_pivot_inertia / plant.pendulum_mgl), 1)
         hold = Requirement("upright_hold", HOLD, ">=", "derived.x2_wrapped", FinalStretch(UPRIGHT_BAND))
         command = Requirement("peak_command", limit, "<=", "signal.u_command", Bound())
         swingup = Spec(
@@ -754,11 +722,11 @@ class FurutaLab(Lab[FurutaParameters]):
             # The free arm swings in reaction, so the linear model holds less far than for a plain pendulum:
             # 10 % up to 0.11 rad on the thesis's set (the arm is light), 0.31 rad on the QUBE.
             "linear-vs-nonlinear": comparison_scenario(
-                self,
+                plant,
                 operating_point="hanging",
                 direction={"x2": 1.0},
                 amplitude=0.05,
-                horizon=round(2 * 2 * math.pi * math.sqrt(self.pendulum_pivot_inertia / self.pendulum_mgl), 2),
+                horizon=round(2 * 2 * math.pi * math.sqrt(plant.pendulum_pivot_inertia / plant.pendulum_mgl), 2),
                 compared=("x2",),
                 amplitudes=(0.01, 0.03, 0.1, 0.3, 1.0),
                 unit="rad",
@@ -770,8 +738,8 @@ class FurutaLab(Lab[FurutaParameters]):
     # -------------------------------------------------------------- control
     def default_controller(self, scenario: Scenario) -> SwingUpSupervisor:
         p = self.params
-        Er = self.reference_energy
-        plant = self.balance_model()
+        Er = self.plant.reference_energy  # type: ignore[attr-defined]
+        plant = self.plant.balance_model()  # type: ignore[attr-defined]
         Q1 = np.diag([p.q_arm, p.q_pendulum, p.q_arm_rate, p.q_pendulum_rate])
         Ts = p.control_period
         design = sampled_lq(plant, Q1, [[p.q_input]], Ts)
@@ -801,7 +769,7 @@ class FurutaLab(Lab[FurutaParameters]):
             input_limit=p.input_limit,
             hold=(0,),
             sample_time=p.control_period,
-            input_unit=self.inputs[0].unit,
+            input_unit=self.plant.inputs[0].unit,
         )
 
     def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
@@ -816,52 +784,57 @@ class FurutaLab(Lab[FurutaParameters]):
             + p.q_input * inputs[0] ** 2
         )
 
-    def metric_definitions(self) -> tuple[Metric, ...]:
-        """:attr:`defined_metrics`, with ``peak_command`` in the input's unit (N m or V)."""
-        unit = self.inputs[0].unit
-        return tuple(
-            Metric(m.name, unit, m.description) if m.name == "peak_command" else m for m in self.defined_metrics
-        )
-
-    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
-        """The spec's metrics (see the module docstring), plus ``falls``, ``peak_arm_rate`` and ``arm_travel``.
-
-        Without the supervisor's ``mode`` and ``u_command`` signals (a controller
-        of your own), ``capture_time`` is the start of the final stretch with
-        |x2| < controllerswitchvalue and ``peak_command`` is read from the
-        applied (clamped) input.
-        """
-        t = trajectory.time
-        angle = trajectory["derived.x2_wrapped"]
+    def _captured(self, trajectory: Trajectory) -> np.ndarray:
+        """Per sample, whether the pendulum is caught: the supervisor's mode, or (for a controller of one's own)
+        |x2| below controllerswitchvalue."""
         if "signal.mode" in trajectory:
-            caught = trajectory["signal.mode"] == BALANCE
-        else:
-            caught = np.abs(angle) < self.params.controllerswitchvalue
-        if caught[-1]:
-            left = np.flatnonzero(~caught)
-            capture = float(t[left[-1] + 1]) if left.size else float(t[0])
-        else:
-            capture = math.inf
-        outside = np.flatnonzero(~(np.abs(angle) < UPRIGHT_BAND))
-        hold = float(t[-1] - t[outside[-1]]) if outside.size else float(t[-1] - t[0])
+            return trajectory["signal.mode"] == BALANCE
+        return np.abs(trajectory["derived.x2_wrapped"]) < self.params.controllerswitchvalue
+
+    @metric("s", "the last switch to balance (the balance law holds from then to the end)")
+    def capture_time(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        caught, t = self._captured(trajectory), trajectory.time
+        if not caught[-1]:
+            return math.inf
+        left = np.flatnonzero(~caught)
+        return float(t[left[-1] + 1]) if left.size else float(t[0])
+
+    @metric("s", "the final stretch with |x2| < 3 degrees")
+    def upright_hold(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t = trajectory.time
+        outside = np.flatnonzero(~(np.abs(trajectory["derived.x2_wrapped"]) < UPRIGHT_BAND))
+        return float(t[-1] - t[outside[-1]]) if outside.size else float(t[-1] - t[0])
+
+    # Without the supervisor's u_command (a controller of one's own), the applied (clamped) input.
+    @metric(lambda task: task.plant.inputs[0].unit, "largest |commanded input|, before the actuator's clamp")
+    def peak_command(self, trajectory: Trajectory, scenario: Scenario) -> float:
         if "signal.u_command" in trajectory:
-            command = float(np.max(np.abs(trajectory["signal.u_command"])))
-        else:
-            command = float(np.max(np.abs(trajectory["input.drive"])))
+            return float(np.max(np.abs(trajectory["signal.u_command"])))
+        return float(np.max(np.abs(trajectory["input.drive"])))
+
+    @metric("", "falls back to swing-up")
+    def falls(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.count_nonzero(np.diff(self._captured(trajectory).astype(int)) < 0))
+
+    @metric("rad/s", "largest |x3|")
+    def peak_arm_rate(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.max(np.abs(trajectory["state.x3"])))
+
+    @metric("rad", "largest |x1 - x1(0)|")
+    def arm_travel(self, trajectory: Trajectory, scenario: Scenario) -> float:
         x1 = trajectory["state.x1"]
-        return {
-            "capture_time": capture,
-            "upright_hold": hold,
-            "peak_command": command,
-            "falls": float(np.count_nonzero(np.diff(caught.astype(int)) < 0)),
-            "peak_arm_rate": float(np.max(np.abs(trajectory["state.x3"]))),
-            "arm_travel": float(np.max(np.abs(x1 - x1[0]))),
-        }
+        return float(np.max(np.abs(x1 - x1[0])))
+
+
+class FurutaPresentation(Presentation):
+    """The angles, the energies against the swing-up's levels, the mode and the input."""
+
+    picture_view = (125.0, -20.0, 0.9)
 
     def lines(self, scenario: Scenario) -> Sequence[Line]:
         """The swing-up's energy levels and the supervisor's capture angle."""
         p = self.params
-        Er = self.reference_energy
+        Er = self.plant.reference_energy  # type: ignore[attr-defined]
         return (
             Line("upperElevel", "signal.swingup_energy", p.upperElevel * Er),
             Line("lowerElevel", "signal.swingup_energy", p.lowerElevel * Er),
@@ -871,7 +844,7 @@ class FurutaLab(Lab[FurutaParameters]):
         )
 
     def panels(self) -> list[tuple[str, list[str]]]:
-        unit = self.inputs[0].unit
+        unit = self.plant.inputs[0].unit
         panels = [
             ("pendulum angle x2, wrapped [rad]", ["derived.x2_wrapped"]),
             ("arm angle x1 [rad]", ["state.x1"]),
@@ -893,6 +866,45 @@ class FurutaLab(Lab[FurutaParameters]):
             ("mode (0 swing-up, 1 balance)", ["signal.mode", "signal.guard"]),
             (f"input [{unit}]", ["signal.u_command", "input.drive"]),
         ]
-        if self.mujoco_model().na:
+        if self.plant.mujoco_model().na:
             panels.append(("armature current [A]", ["state.current"]))
         return panels
+
+
+class FurutaLab(Lab[FurutaParameters]):
+    """Rotary (Furuta) pendulum: energy swing-up, supervisor, LQ balance (thesis Lab 6)."""
+
+    name = "furuta"
+    title = "rotary (Furuta) pendulum: energy swing-up and LQ balance (thesis 3.7)"
+    parameter_type = FurutaParameters
+    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {
+        "thesis": {},
+        "qube-servo-2": {
+            "arm_mass": QUBE_MR,
+            "arm_length": QUBE_LR,
+            "arm_inertia": QUBE_MR * QUBE_LR**2 / 3,
+            "pendulum_mass": QUBE_MP,
+            "pendulum_length": QUBE_LP,
+            "pendulum_inertia": QUBE_MP * QUBE_LP**2 / 12,
+            "pendulum_axial_inertia": QUBE_MP * QUBE_PENDULUM_RADIUS**2 / 2,
+            "column_inertia": QUBE_JM + QUBE_JH,
+            "column_mass": QUBE_HUB_MASS,
+            "column_height": 0.12,
+            "arm_damping": QUBE_DR,
+            "pendulum_damping": QUBE_DP,
+            "drive": "dcmotor",
+            "swingup_energy": "pendulum",
+            "upperElevel": 1.1,
+            "input_limit": 10.0,
+            "timestep": 1e-4,
+            "control_period": 0.002,
+            "q_input": 4.0,
+            "push": 0.006,
+        },
+    }
+    default_parameter_set = "thesis"
+    plant_type = FurutaPlant
+    task_type = FurutaTask
+    plant: FurutaPlant
+    task: FurutaTask
+    presentation_type = FurutaPresentation

@@ -94,16 +94,18 @@ from reglab.analysis import settling_time, steady_state_error
 from reglab.controllers import ObserverStateFeedback
 
 from reglab.errors import ReglabError
-from reglab.model.lab import Lab, Variations
+from reglab.model.lab import Lab
 from reglab.model.linearity import comparison_scenario
 from reglab.model.parameters import Parameters, quantity
 from reglab.model.physics import Physics
+from reglab.model.plant import ModelSpec, MujocoPlantModel
 from reglab.model.ports import InputPort, OutputPort, ReferencePort, StatePort
 from reglab.model.scenario import Reference, Scenario
-from reglab.model.spec import Bound, Metric, Requirement, SettlingBand, Spec
+from reglab.model.spec import Bound, Requirement, SettlingBand, Spec
+from reglab.model.task import Task, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
-__all__ = ["PendulumLab", "PendulumParameters", "PendulumPhysics"]
+__all__ = ["PendulumLab", "PendulumParameters", "PendulumPhysics", "PendulumPlant", "PendulumTask"]
 
 
 class PendulumPhysics(Physics):
@@ -170,55 +172,37 @@ class PendulumParameters(Parameters):
             )
 
 
-class PendulumLab(Lab[PendulumParameters]):
-    """Inverted pendulum balanced by a hinge torque; LQ + Kalman observer (thesis Lab 3)."""
+class PendulumPlant(MujocoPlantModel[PendulumParameters]):
+    """The rod on its hinge: the MJCF with the parameters written in, its ports and operating points."""
 
-    name = "pendulum"
-    title = "inverted pendulum: LQ state feedback on a Kalman observer (thesis 3.4)"
     mjcf = "pendulum.xml"
     physics_class = PendulumPhysics
-    parameter_type = PendulumParameters
-    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"thesis": {}, "physical": {"g": 9.81}}
-    default_parameter_set = "thesis"
-    default_scenario = "balance"
-    variations = Variations(
-        parameters={"m": 0.1, "H": 0.1, "J": 0.1, "g": 0.1},
-        initial_state={"theta": 0.02},
-    )
     operating_point_descriptions: ClassVar[Mapping[str, str]] = {
         "upright": "balanced upright at rest (unstable equilibrium)",
         "hanging": "hanging down at rest (stable equilibrium)",
     }
-    defined_metrics = (
-        Metric("settling_time", "s", "2 % settling of the true angle after the reference step, from the step"),
-        Metric("steady_state_error", "rad", "|mean(r - theta)| over the last 3 s"),
-        Metric("estimate_error_rms", "rad/s", "RMS of the theta_dot estimate's error after the first second"),
-        Metric("peak_torque", "N m", "largest |U|"),
-    )
 
-    # ------------------------------------------------------------------ model
-    def edit_model(self, spec: mujoco.MjSpec) -> None:
+    def edit_model(self, mjcf: ModelSpec) -> None:
         p = self.params
         # A point mass at H/2 (J = m (H/2)^2) has no inertia of its own; MuJoCo needs some.
         j_com = max(p.J - p.m * (p.H / 2) ** 2, 1e-9 * p.J)
-        spec.option.gravity = [0.0, 0.0, -p.g]
-        spec.option.timestep = p.timestep
-        pole = spec.body("pole")
+        mjcf.option.gravity = [0.0, 0.0, -p.g]
+        mjcf.option.timestep = p.timestep
+        pole = mjcf.body("pole")
         pole.mass = p.m
         pole.ipos = [0.0, 0.0, p.H / 2]
         # The inertia about the rod's own axis only matters for 3D motion, which the hinge forbids.
         pole.inertia = [j_com, j_com, 1e-3 * j_com]
-        rod = spec.geom("rod")
+        rod = mjcf.geom("rod")
         rod.fromto = [0.0, 0.0, 0.0, 0.0, 0.0, p.H]
         rod.size = [0.02 * p.H, 0.0, 0.0]
-        spec.site("tip").pos = [0.0, 0.0, p.H]
-        spec.actuator("torque").ctrlrange = [-p.torque_limit, p.torque_limit]
+        mjcf.site("tip").pos = [0.0, 0.0, p.H]
+        mjcf.actuator("torque").ctrlrange = [-p.torque_limit, p.torque_limit]
 
-    # ------------------------------------------------------------------ ports
     def make_states(self) -> Sequence[StatePort]:
         return (
-            StatePort("theta", "rad", "angle from the upward vertical", -4 * math.pi, 4 * math.pi),
-            StatePort("theta_dot", "rad/s", "angular velocity", -1e3, 1e3),
+            StatePort("theta", "rad", "angle from the upward vertical", -4 * math.pi, 4 * math.pi, joint="hinge"),
+            StatePort("theta_dot", "rad/s", "angular velocity", -1e3, 1e3, joint="hinge", quantity="velocity"),
         )
 
     def make_inputs(self) -> Sequence[InputPort]:
@@ -240,7 +224,16 @@ class PendulumLab(Lab[PendulumParameters]):
         A = np.array([[0.0, 1.0], [sign * p.H * p.m * p.g / (2 * p.J), 0.0]])
         return A, np.array([[0.0], [1.0 / p.J]]), np.array([[1.0, 0.0]])
 
-    # -------------------------------------------------------------- scenarios
+
+class PendulumTask(Task[PendulumParameters]):
+    """Balance and step (``balance``), and the linear model against MuJoCo (``linear-vs-nonlinear``)."""
+
+    default_scenario = "balance"
+    variations = Variations(
+        parameters={"m": 0.1, "H": 0.1, "J": 0.1, "g": 0.1},
+        initial_state={"theta": 0.02},
+    )
+
     def make_scenarios(self) -> Mapping[str, Scenario]:
         spec = Spec(
             (
@@ -264,7 +257,7 @@ class PendulumLab(Lab[PendulumParameters]):
                 spec=spec,
             ),
             "linear-vs-nonlinear": comparison_scenario(
-                self,
+                self.plant,
                 operating_point="hanging",
                 direction={"theta": 1.0},
                 amplitude=0.2,
@@ -278,18 +271,17 @@ class PendulumLab(Lab[PendulumParameters]):
             ),
         }
 
-    # ---------------------------------------------------------------- control
     def default_controller(self, scenario: Scenario) -> ObserverStateFeedback:
-        p = self.params
+        p, plant = self.params, self.plant
         return ObserverStateFeedback(
-            self.linearize("upright"),
+            plant.linearize("upright"),
             p.control_period,
             Q1=np.diag([p.q_theta, p.q_omega]),
             Q2=[[p.q_torque]],
             R1=[[p.process_noise]],
-            R2=[[max(self.outputs["theta"].noise_variance, 1e-12)]],
+            R2=[[max(plant.outputs["theta"].noise_variance, 1e-12)]],
             N=[[0.0], [1.0]],
-            input_limits=self.input_limits,
+            input_limits=plant.input_limits,
         )
 
     def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
@@ -297,25 +289,55 @@ class PendulumLab(Lab[PendulumParameters]):
         e = state[0] - reference[0]
         return float(p.q_theta * e * e + p.q_omega * state[1] ** 2 + p.q_torque * inputs[0] ** 2)
 
-    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+    @staticmethod
+    def _step(trajectory: Trajectory, scenario: Scenario) -> tuple[float, float, float, bool]:
+        """The reference step's time, target and previous value, and whether the run saw 3 s after it."""
         t = trajectory.time
-        theta = trajectory["state.theta"]
         t_step, (target,) = scenario.reference.steps[0]
         before = t < t_step
         initial = float(trajectory["reference.theta_ref"][before][-1]) if before.any() else 0.0
         # A run cut short (--duration) before the step, or too soon after it, has no such metric.
-        stepped = t[-1] >= t_step + 3.0
+        return t_step, target, initial, bool(t[-1] >= t_step + 3.0)
+
+    @metric("s", "2 % settling of the true angle after the reference step, from the step")
+    def settling_time(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t_step, target, initial, stepped = self._step(trajectory, scenario)
+        if not stepped:
+            return math.nan
+        return settling_time(
+            trajectory.time, trajectory["state.theta"], target, band=0.02, initial=initial, t_step=t_step
+        )
+
+    @metric("rad", "|mean(r - theta)| over the last 3 s")
+    def steady_state_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        _, target, _, stepped = self._step(trajectory, scenario)
+        if not stepped:
+            return math.nan
+        return abs(steady_state_error(trajectory.time, trajectory["state.theta"], target, window=3.0))
+
+    @metric("rad/s", "RMS of the theta_dot estimate's error after the first second")
+    def estimate_error_rms(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t = trajectory.time
         late = t >= 1.0
-        if "estimate" in trajectory.groups and late.any() and t[-1] > 1.0:
-            error = trajectory["estimate.theta_dot"][late] - trajectory["state.theta_dot"][late]
-            estimate_rms = float(np.sqrt(np.mean(error**2)))
-        else:
-            estimate_rms = math.nan
-        return {
-            "settling_time": settling_time(t, theta, target, band=0.02, initial=initial, t_step=t_step)
-            if stepped
-            else math.nan,
-            "steady_state_error": abs(steady_state_error(t, theta, target, window=3.0)) if stepped else math.nan,
-            "estimate_error_rms": estimate_rms,
-            "peak_torque": float(np.max(np.abs(trajectory["input.torque"]))),
-        }
+        if "estimate" not in trajectory.groups or not late.any() or not t[-1] > 1.0:
+            return math.nan
+        error = trajectory["estimate.theta_dot"][late] - trajectory["state.theta_dot"][late]
+        return float(np.sqrt(np.mean(error**2)))
+
+    @metric("N m", "largest |U|")
+    def peak_torque(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return float(np.max(np.abs(trajectory["input.torque"])))
+
+
+class PendulumLab(Lab[PendulumParameters]):
+    """Inverted pendulum balanced by a hinge torque; LQ + Kalman observer (thesis Lab 3)."""
+
+    name = "pendulum"
+    title = "inverted pendulum: LQ state feedback on a Kalman observer (thesis 3.4)"
+    parameter_type = PendulumParameters
+    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"thesis": {}, "physical": {"g": 9.81}}
+    default_parameter_set = "thesis"
+    plant_type = PendulumPlant
+    task_type = PendulumTask
+    plant: PendulumPlant
+    task: PendulumTask

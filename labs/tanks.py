@@ -96,20 +96,22 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
-import mujoco
 import numpy as np
 import rerun as rr
 from reglab.analysis import settling_time, solve_are, steady_state_error
 from reglab.controllers import ObserverStateFeedback
 
 from reglab.errors import ReglabError
-from reglab.model.lab import Lab, Variations
+from reglab.model.lab import Lab
 from reglab.model.linearity import comparison_scenario
 from reglab.model.parameters import Parameters, quantity
 from reglab.model.physics import Physics
+from reglab.model.plant import ModelSpec, MujocoPlantModel
 from reglab.model.ports import InputPort, OutputPort, Port, ReferencePort, StatePort
+from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, Reference, Scenario
-from reglab.model.spec import Line, Metric, Requirement, SettlingBand, Spec
+from reglab.model.spec import Line, Requirement, SettlingBand, Spec
+from reglab.model.task import Task, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
 __all__ = [
@@ -331,76 +333,26 @@ class TanksScenario(Scenario):
     integral: bool = False
 
 
-class TanksLab(Lab["TanksParameters"]):
-    """Four-tank process: LQ on a Kalman observer around an operating point (thesis Lab 4)."""
+class TanksPlant(MujocoPlantModel["TanksParameters"]):
+    """The four tanks (reglab's C plugin ``reglab.fourtank``), kept at their operating point's keyframe."""
 
-    name = "tanks"
-    title = "four-tank process: LQ + Kalman observer around an operating point (thesis 3.5)"
     mjcf = "tanks.xml"
     physics_class = TanksPhysics
-    parameter_type = TanksParameters
-    defined_metrics = (
-        Metric("static_error", "%", "largest |r - x| of x1, x2 (mean over the last 60 s), in % of r"),
-        Metric("settling_time", "s", "last time either lower level is outside 2 % of its reference"),
-        Metric("pump_margin", "V", "smallest distance of the final pump voltages (last 60 s) from their limits"),
-        Metric("static_error_x1", "%", "|r1 - x1| (mean over the last 60 s), in % of r1"),
-        Metric("static_error_x2", "%", "|r2 - x2| (mean over the last 60 s), in % of r2"),
-    )
+    # The keyframe x0 is the operating point the pumps' voltages hold.
+    also_reads = ("pump1_op", "pump2_op")
     operating_point_descriptions: ClassVar[Mapping[str, str]] = {
         "x0": "the levels the operating-point pump voltages hold (pump1_op, pump2_op)"
     }
-    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {
-        "thesis": {},
-        "johansson-minimum-phase": {
-            **_JOHANSSON,
-            "k1": 3.33e-6,
-            "k2": 3.35e-6,
-            "gamma1": 0.70,
-            "gamma2": 0.60,
-            "pump1_op": 3.0,
-            "pump2_op": 3.0,
-            "far_reference": 0.17,
-            "q_level": 1e4,
-            "integral_weight": 1e3,
-            "process_noise": 1e-6,
-        },
-        "johansson-non-minimum-phase": {
-            **_JOHANSSON,
-            "k1": 3.14e-6,
-            "k2": 3.29e-6,
-            "gamma1": 0.43,
-            "gamma2": 0.34,
-            "pump1_op": 3.15,
-            "pump2_op": 3.15,
-            "far_reference": 0.16,
-            "q_level": 1e4,
-            "integral_weight": 100.0,
-            "process_noise": 1e-6,
-        },
-    }
-    default_parameter_set = "thesis"
-    default_scenario = "operating-point"
-    # The tanks start empty (the task's start): only the rig varies.
-    variations = Variations(
-        parameters={
-            **{k: 0.1 for k in (*_AREAS, *_OUTLETS)},
-            "k1": 0.1,
-            "k2": 0.1,
-            "gamma1": 0.1,
-            "gamma2": 0.1,
-        }
-    )
-    max_duration = 1e6
 
     # ------------------------------------------------------------------ model
-    def edit_model(self, spec: mujoco.MjSpec) -> None:
+    def edit_model(self, mjcf: ModelSpec) -> None:
         p = self.params
-        spec.option.timestep = p.timestep
+        mjcf.option.timestep = p.timestep
         keys = (*_AREAS, *_OUTLETS, "k1", "k2", "gamma1", "gamma2", "g")
-        spec.plugins[0].config = {key: repr(float(getattr(p, key))) for key in keys}
+        mjcf.plugins[0].config = {key: repr(float(getattr(p, key))) for key in keys}
         for name in ("pump1", "pump2"):
-            spec.actuator(name).ctrlrange = [0.0, p.pump_max]
-        key = spec.key("x0")
+            mjcf.actuator(name).ctrlrange = [0.0, p.pump_max]
+        key = mjcf.key("x0")
         key.act = list(self.x0)
         key.ctrl = list(self.u0)
 
@@ -447,7 +399,11 @@ class TanksLab(Lab["TanksParameters"]):
 
     # ------------------------------------------------------------------ ports
     def make_states(self) -> Sequence[StatePort]:
-        return tuple(StatePort(f"x{i}", "m", f"level of tank {i}", -1e9, 1e9) for i in range(1, 5))
+        # The levels are the pumps' act entries: pump 1 holds x1 and x2, pump 2 x3 and x4.
+        return tuple(
+            StatePort(f"x{i}", "m", f"level of tank {i}", -1e9, 1e9, actuator=f"pump{(i + 1) // 2}", entry=(i + 1) % 2)
+            for i in range(1, 5)
+        )
 
     def make_inputs(self) -> Sequence[InputPort]:
         return (
@@ -475,6 +431,23 @@ class TanksLab(Lab["TanksParameters"]):
         gains = np.array([self.params.k1, self.params.k2])
         return lambda trajectory, start, stop: trajectory.values("input")[start:stop] * gains
 
+
+class TanksTask(Task["TanksParameters"]):
+    """To the operating point, far from it, with integral action, and the linear model against MuJoCo."""
+
+    default_scenario = "operating-point"
+    also_reads = ("pump1_op", "pump2_op")
+    # The tanks start empty (the task's start): only the rig varies.
+    variations = Variations(
+        parameters={
+            **{k: 0.1 for k in (*_AREAS, *_OUTLETS)},
+            "k1": 0.1,
+            "k2": 0.1,
+            "gamma1": 0.1,
+            "gamma2": 0.1,
+        }
+    )
+
     # -------------------------------------------------------------- scenarios
     def make_scenarios(self) -> Mapping[str, Scenario]:
         unit = "m"
@@ -492,7 +465,8 @@ class TanksLab(Lab["TanksParameters"]):
             )
         )
         empty = {f"x{i}": 0.0 for i in range(1, 5)}
-        r0 = tuple(float(v) for v in self.x0[:2])
+        x0 = self.plant.x0  # type: ignore[attr-defined]
+        r0 = tuple(float(v) for v in x0[:2])
         far = (self.params.far_reference,) * 2
         return {
             "operating-point": TanksScenario(
@@ -522,9 +496,9 @@ class TanksLab(Lab["TanksParameters"]):
             ),
             # All four levels scaled by (1 + a) from x0, pumps held at u0, beside the linearization.
             "linear-vs-nonlinear": comparison_scenario(
-                self,
+                self.plant,
                 operating_point="x0",
-                direction={f"x{i + 1}": float(self.x0[i]) for i in range(4)},
+                direction={f"x{i + 1}": float(x0[i]) for i in range(4)},
                 amplitude=1.0,
                 horizon=300.0,
                 compared=("x1", "x2", "x3", "x4"),
@@ -540,23 +514,24 @@ class TanksLab(Lab["TanksParameters"]):
 
     # ---------------------------------------------------------------- control
     def default_controller(self, scenario: Scenario) -> ObserverStateFeedback:
-        p = self.params
-        x0 = self.x0
+        p, plant = self.params, self.plant
+        assert isinstance(plant, TanksPlant)
+        x0 = plant.x0
         C = np.eye(4)[:2]
         integral = isinstance(scenario, TanksScenario) and scenario.integral
         return ObserverStateFeedback(
-            self.linearize("x0"),
+            plant.linearize("x0"),
             p.control_period,
             Q1=p.q_level * np.eye(2),
             Q2=p.q_pump * np.eye(2),
             R1=p.process_noise * np.eye(4),
-            R2=max(self.outputs["x1"].noise_variance, 1e-15) * np.eye(2),
+            R2=max(plant.outputs["x1"].noise_variance, 1e-15) * np.eye(2),
             M=C,
             x0=x0,
-            u0=self.u0,
+            u0=plant.u0,
             y0=x0[:2],
             r0=x0[:2],
-            input_limits=self.input_limits,
+            input_limits=plant.input_limits,
             integral_weight=p.integral_weight if integral else None,
         )
 
@@ -565,36 +540,78 @@ class TanksLab(Lab["TanksParameters"]):
 
         N = [1, 1, 0, 0]^T, R1 = 1, R2 = I; see the module docstring.
         """
-        A, _, C = self.analytic_linearization()
+        A, _, C = self.plant.analytic_linearization()  # type: ignore[attr-defined]
         N = np.array([[1.0], [1.0], [0.0], [0.0]])
         return solve_are(A, C.T, N.T, [[1.0]], np.eye(2)) @ C.T
 
     def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
         p = self.params
         e = state[:2] - reference
-        du = inputs - self.u0
+        du = inputs - self.plant.u0  # type: ignore[attr-defined]
         return float(p.q_level * e @ e + p.q_pump * du @ du)
 
-    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
-        t = trajectory.time
-        r = trajectory.values("reference")[-1]
-        X, U = trajectory.values("state"), trajectory.values("input")
-        if t[-1] < 120.0:
-            return {m.name: math.nan for m in self.metric_definitions()}
-        errors = [
+    def _static_errors(self, trajectory: Trajectory) -> list[float]:
+        """|r - x| of x1 and x2 (means over the last 60 s), in % of r."""
+        t, r, X = trajectory.time, trajectory.values("reference")[-1], trajectory.values("state")
+        return [
             100 * abs(steady_state_error(t, X[:, j], float(r[j]), window=60.0)) / max(abs(r[j]), 1e-12)
             for j in range(2)
         ]
-        settle = max(settling_time(t, X[:, j], float(r[j]), initial=0.0) for j in range(2))
+
+    # A run shorter than 120 s measures none of them.
+    @metric("%", "largest |r - x| of x1, x2 (mean over the last 60 s), in % of r")
+    def static_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return max(self._static_errors(trajectory)) if trajectory.time[-1] >= 120.0 else math.nan
+
+    @metric("s", "last time either lower level is outside 2 % of its reference")
+    def settling_time(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t, r, X = trajectory.time, trajectory.values("reference")[-1], trajectory.values("state")
+        if t[-1] < 120.0:
+            return math.nan
+        return max(settling_time(t, X[:, j], float(r[j]), initial=0.0) for j in range(2))
+
+    @metric("V", "smallest distance of the final pump voltages (last 60 s) from their limits")
+    def pump_margin(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        t, U = trajectory.time, trajectory.values("input")
+        if t[-1] < 120.0:
+            return math.nan
         final_u = U[t >= t[-1] - 60.0].mean(axis=0)
-        margin = float(min(np.min(final_u), np.min(self.params.pump_max - final_u)))
-        return {
-            "static_error": max(errors),
-            "settling_time": settle,
-            "pump_margin": margin,
-            "static_error_x1": errors[0],
-            "static_error_x2": errors[1],
-        }
+        return float(min(np.min(final_u), np.min(self.params.pump_max - final_u)))
+
+    @metric("%", "|r1 - x1| (mean over the last 60 s), in % of r1")
+    def static_error_x1(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return self._static_errors(trajectory)[0] if trajectory.time[-1] >= 120.0 else math.nan
+
+    @metric("%", "|r2 - x2| (mean over the last 60 s), in % of r2")
+    def static_error_x2(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return self._static_errors(trajectory)[1] if trajectory.time[-1] >= 120.0 else math.nan
+
+    def observer_frequency_response(self, scenario: Scenario | None = None, omega: np.ndarray | None = None):
+        """The default observer's frequency response (thesis fig 3.9), as data.
+
+        Returns ``(omega, gains)`` with ``omega`` in rad/s and ``gains`` a dict
+        mapping ``"u1->x1"`` etc. (from each pump voltage and each measured
+        level to each estimated level) to complex responses of the discrete
+        observer ``xhat[k+1] = (Ad - K C) xhat + Bd u + K y`` at z = exp(j omega Ts).
+        """
+        ctrl = self.default_controller(scenario or self.make_scenarios()[self.default_scenario])
+        ts = ctrl.sample_time
+        omega = np.logspace(-4, math.log10(math.pi / ts), 200) if omega is None else np.asarray(omega, float)
+        K = ctrl.kalman_design.gain
+        F = ctrl.Ad - K @ ctrl.C
+        inputs = np.hstack([ctrl.Bd, K])
+        names = ["u1", "u2", "y1", "y2"]
+        gains = {}
+        eye = np.eye(4)
+        responses = np.array([np.linalg.solve(np.exp(1j * w * ts) * eye - F, inputs) for w in omega])
+        for j, src in enumerate(names):
+            for i in range(4):
+                gains[f"{src}->x{i + 1}"] = responses[:, i, j]
+        return omega, gains
+
+
+class TanksPresentation(Presentation):
+    """The levels, the pumps and their flows; the water in the tanks; the observer's frequency response."""
 
     def lines(self, scenario: Scenario) -> Sequence[Line]:
         top = self.params.pump_max
@@ -653,29 +670,6 @@ class TanksLab(Lab["TanksParameters"]):
             )
         self._record_observer_frequency_response(rec, scenario)
 
-    def observer_frequency_response(self, scenario: Scenario | None = None, omega: np.ndarray | None = None):
-        """The default observer's frequency response (thesis fig 3.9), as data.
-
-        Returns ``(omega, gains)`` with ``omega`` in rad/s and ``gains`` a dict
-        mapping ``"u1->x1"`` etc. (from each pump voltage and each measured
-        level to each estimated level) to complex responses of the discrete
-        observer ``xhat[k+1] = (Ad - K C) xhat + Bd u + K y`` at z = exp(j omega Ts).
-        """
-        ctrl = self.default_controller(scenario or self.scenario(None))
-        ts = ctrl.sample_time
-        omega = np.logspace(-4, math.log10(math.pi / ts), 200) if omega is None else np.asarray(omega, float)
-        K = ctrl.kalman_design.gain
-        F = ctrl.Ad - K @ ctrl.C
-        inputs = np.hstack([ctrl.Bd, K])
-        names = ["u1", "u2", "y1", "y2"]
-        gains = {}
-        eye = np.eye(4)
-        responses = np.array([np.linalg.solve(np.exp(1j * w * ts) * eye - F, inputs) for w in omega])
-        for j, src in enumerate(names):
-            for i in range(4):
-                gains[f"{src}->x{i + 1}"] = responses[:, i, j]
-        return omega, gains
-
     def extra_views(self) -> list:
         import rerun.blueprint as rrb
 
@@ -687,7 +681,7 @@ class TanksLab(Lab["TanksParameters"]):
         ]
 
     def _record_observer_frequency_response(self, rec, scenario: Scenario) -> None:
-        omega, gains = self.observer_frequency_response(scenario)
+        omega, gains = self.task.observer_frequency_response(scenario)  # type: ignore[attr-defined]
         # A timeline of its own: frequency in mrad/s (rerun timelines are integer sequences).
         index = [rr.TimeColumn("frequency_mrad_per_s", sequence=np.round(omega * 1e3).astype(np.int64))]
         for name, g in gains.items():
@@ -696,3 +690,47 @@ class TanksLab(Lab["TanksParameters"]):
             rec.send_columns(
                 entity, indexes=index, columns=rr.Scalars.columns(scalars=20 * np.log10(np.abs(g) + 1e-300))
             )
+
+
+class TanksLab(Lab["TanksParameters"]):
+    """Four-tank process: LQ on a Kalman observer around an operating point (thesis Lab 4)."""
+
+    name = "tanks"
+    title = "four-tank process: LQ + Kalman observer around an operating point (thesis 3.5)"
+    parameter_type = TanksParameters
+    parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {
+        "thesis": {},
+        "johansson-minimum-phase": {
+            **_JOHANSSON,
+            "k1": 3.33e-6,
+            "k2": 3.35e-6,
+            "gamma1": 0.70,
+            "gamma2": 0.60,
+            "pump1_op": 3.0,
+            "pump2_op": 3.0,
+            "far_reference": 0.17,
+            "q_level": 1e4,
+            "integral_weight": 1e3,
+            "process_noise": 1e-6,
+        },
+        "johansson-non-minimum-phase": {
+            **_JOHANSSON,
+            "k1": 3.14e-6,
+            "k2": 3.29e-6,
+            "gamma1": 0.43,
+            "gamma2": 0.34,
+            "pump1_op": 3.15,
+            "pump2_op": 3.15,
+            "far_reference": 0.16,
+            "q_level": 1e4,
+            "integral_weight": 100.0,
+            "process_noise": 1e-6,
+        },
+    }
+    default_parameter_set = "thesis"
+    max_duration = 1e6
+    plant_type = TanksPlant
+    task_type = TanksTask
+    plant: TanksPlant
+    task: TanksTask
+    presentation_type = TanksPresentation

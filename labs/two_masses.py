@@ -50,20 +50,34 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
-import mujoco
 import numpy as np
 from reglab.controllers import OpenLoop
 
-from reglab.model.lab import Lab, Variations
+from reglab.model.lab import Lab
 from reglab.model.parameters import Parameters, quantity
 from reglab.model.physics import Physics
+from reglab.model.plant import ModelSpec, MujocoPlantModel
 from reglab.model.ports import InputPort, OutputPort, Port, StatePort
+from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, OpenLoopScenario, Reference, Scenario
-from reglab.model.spec import Bound, Metric, Requirement, Spec
+from reglab.model.spec import Bound, Requirement, Spec
+from reglab.model.task import Task, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 from reglab.validation import number
 
-__all__ = ["DelayedCoupling", "TwoMassesLab", "TwoMassesParameters", "TwoMassesPhysics", "delayed_coupling"]
+__all__ = [
+    "PUSH_TIME",
+    "DelayedCoupling",
+    "TwoMassesLab",
+    "TwoMassesParameters",
+    "TwoMassesPhysics",
+    "TwoMassesPlant",
+    "TwoMassesTask",
+    "delayed_coupling",
+]
+
+#: When the push ends, s.
+PUSH_TIME = 1.0
 
 
 class TwoMassesPhysics(Physics):
@@ -96,38 +110,25 @@ class TwoMassesParameters(Parameters):
     timestep: float = quantity(1e-3, "s", "physics time step", group="numerics", low=1e-5, high=0.01)
 
 
-class TwoMassesLab(Lab[TwoMassesParameters]):
-    """Two carts and a spring, acausally connected: MuJoCo against the eigenmode solution (thesis 2.4)."""
+class TwoMassesPlant(MujocoPlantModel[TwoMassesParameters]):
+    """The carts and the tendon spring, and the eigenmode solution they are checked against."""
 
-    name = "two_masses"
-    title = "two masses and a spring, acausally connected: MuJoCo vs the analytic eigenmodes (thesis 2.4)"
     mjcf = "two_masses.xml"
     physics_class = TwoMassesPhysics
-    parameter_type = TwoMassesParameters
-    default_scenario = "push"
-    variations = Variations(parameters={"m1": 0.1, "m2": 0.1, "K": 0.1})
     operating_point_descriptions: ClassVar[Mapping[str, str]] = {"rest": "at rest, the spring relaxed (x2 - x1 = L)"}
-    defined_metrics = (
-        Metric("position_error", "m", "largest |x - x_analytic| of both carts"),
-        Metric("energy_error", "", "largest |E - W| over the largest E (E: kinetic + spring energy, W: F's work)"),
-        Metric("frequency_error", "", "relative error of the coasting oscillation's frequency against w"),
-    )
-    #: When the push ends, s.
-    push_time: ClassVar[float] = 1.0
 
-    # ------------------------------------------------------------------ model
-    def edit_model(self, spec: mujoco.MjSpec) -> None:
+    def edit_model(self, mjcf: ModelSpec) -> None:
         p = self.params
-        spec.option.timestep = p.timestep
-        spec.body("cart1").mass = p.m1
-        spec.body("cart2").mass = p.m2
-        spec.body("cart2").pos = [p.L, 0.0, 0.0]
-        spec.joint("x2").ref = p.L
-        spring = spec.tendon("spring")
+        mjcf.option.timestep = p.timestep
+        mjcf.body("cart1").mass = p.m1
+        mjcf.body("cart2").mass = p.m2
+        mjcf.body("cart2").pos = [p.L, 0.0, 0.0]
+        mjcf.joint("x2").ref = p.L
+        spring = mjcf.tendon("spring")
         # MuJoCo 4's tendon stiffness is a polynomial (k1, k2, k3); the linear spring is k1.
         spring.stiffness = [p.K, 0.0, 0.0]
         spring.springlength = [p.L, p.L]
-        spec.key("rest").qpos = [0.0, p.L]
+        mjcf.key("rest").qpos = [0.0, p.L]
 
     # ---------------------------------------------------------------- physics
     @property
@@ -178,10 +179,10 @@ class TwoMassesLab(Lab[TwoMassesParameters]):
     # ------------------------------------------------------------------ ports
     def make_states(self) -> Sequence[StatePort]:
         return (
-            StatePort("x1", "m", "position of cart 1", -1e6, 1e6),
-            StatePort("x2", "m", "position of cart 2", -1e6, 1e6),
-            StatePort("x1_dot", "m/s", "velocity of cart 1", -1e5, 1e5),
-            StatePort("x2_dot", "m/s", "velocity of cart 2", -1e5, 1e5),
+            StatePort("x1", "m", "position of cart 1", -1e6, 1e6, joint="x1"),
+            StatePort("x2", "m", "position of cart 2", -1e6, 1e6, joint="x2"),
+            StatePort("x1_dot", "m/s", "velocity of cart 1", -1e5, 1e5, joint="x1", quantity="velocity"),
+            StatePort("x2_dot", "m/s", "velocity of cart 2", -1e5, 1e5, joint="x2", quantity="velocity"),
         )
 
     def make_inputs(self) -> Sequence[InputPort]:
@@ -244,7 +245,13 @@ class TwoMassesLab(Lab[TwoMassesParameters]):
 
         return compute
 
-    # -------------------------------------------------------------- scenarios
+
+class TwoMassesTask(Task[TwoMassesParameters]):
+    """A push, then coasting (``push``): MuJoCo against the eigenmodes."""
+
+    default_scenario = "push"
+    variations = Variations(parameters={"m1": 0.1, "m2": 0.1, "K": 0.1})
+
     def make_scenarios(self) -> Mapping[str, Scenario]:
         F = self.params.force
         return {
@@ -262,29 +269,34 @@ class TwoMassesLab(Lab[TwoMassesParameters]):
                         Requirement("frequency_error", 1e-3, "<=", "derived.x1_error"),
                     )
                 ),
-                inputs=Reference((F,), ((self.push_time, (0.0,)),)),
+                inputs=Reference((F,), ((PUSH_TIME, (0.0,)),)),
             ),
         }
 
     def default_controller(self, scenario: Scenario) -> OpenLoop:
         """The scenario's input schedule (no force for a scenario without one)."""
         schedule = scenario.inputs if isinstance(scenario, OpenLoopScenario) else Reference((0.0,))
-        return OpenLoop(schedule, self.control_period)
+        return OpenLoop(schedule, float(self.params.control_period))
 
-    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
+    @metric("m", "largest |x - x_analytic| of both carts")
+    def position_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
         errors = np.abs(np.column_stack([trajectory["derived.x1_error"], trajectory["derived.x2_error"]]))
+        return float(np.max(errors))
+
+    @metric("", "largest |E - W| over the largest E (E: kinetic + spring energy, W: F's work)")
+    def energy_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
         energy, work = trajectory["derived.energy"], trajectory["derived.work"]
         scale = float(np.max(energy))
-        return {
-            "position_error": float(np.max(errors)),
-            "energy_error": float(np.max(np.abs(energy - work)) / scale) if scale > 0 else math.nan,
-            "frequency_error": abs(self.measured_frequency(trajectory) / self.frequency - 1.0),
-        }
+        return float(np.max(np.abs(energy - work)) / scale) if scale > 0 else math.nan
+
+    @metric("", "relative error of the coasting oscillation's frequency against w")
+    def frequency_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        return abs(self.measured_frequency(trajectory) / self.plant.frequency - 1.0)  # type: ignore[attr-defined]
 
     def measured_frequency(self, trajectory: Trajectory) -> float:
         """The stretch's oscillation frequency while coasting (rad/s), from its zero crossings; NaN if too few."""
         t = trajectory.time
-        coasting = t > self.push_time + 1e-9
+        coasting = t > PUSH_TIME + 1e-9
         s = trajectory["state.x2"][coasting] - trajectory["state.x1"][coasting] - self.params.L
         tc = t[coasting]
         k = np.flatnonzero(np.signbit(s[:-1]) != np.signbit(s[1:]))
@@ -293,6 +305,10 @@ class TwoMassesLab(Lab[TwoMassesParameters]):
         crossings = tc[k] - s[k] * (tc[k + 1] - tc[k]) / (s[k + 1] - s[k])
         half_period = (crossings[-1] - crossings[0]) / (crossings.size - 1)
         return math.pi / half_period
+
+
+class TwoMassesPresentation(Presentation):
+    """MuJoCo's carts beside the eigenmodes, the errors, the spring's force and the energy's balance."""
 
     def panels(self) -> list[tuple[str, list[str]]]:
         return [
@@ -305,6 +321,19 @@ class TwoMassesLab(Lab[TwoMassesParameters]):
             ("energy and work [J]", ["derived.energy", "derived.work"]),
             ("velocities [m/s]", ["state.x1_dot", "state.x2_dot"]),
         ]
+
+
+class TwoMassesLab(Lab[TwoMassesParameters]):
+    """Two carts and a spring, acausally connected: MuJoCo against the eigenmode solution (thesis 2.4)."""
+
+    name = "two_masses"
+    title = "two masses and a spring, acausally connected: MuJoCo vs the analytic eigenmodes (thesis 2.4)"
+    parameter_type = TwoMassesParameters
+    plant_type = TwoMassesPlant
+    task_type = TwoMassesTask
+    plant: TwoMassesPlant
+    task: TwoMassesTask
+    presentation_type = TwoMassesPresentation
 
 
 # -------------------------------------------------- the block-diagram way
@@ -346,20 +375,21 @@ def delayed_coupling(lab: TwoMassesLab, h: float, duration: float = 3.0) -> Dela
     same step, and momentum is conserved to round-off.
     """
     h = number(h, "h", low=1e-5, high=0.1, unit="s")
-    p = lab.params
+    p, plant = lab.params, lab.plant
+    assert isinstance(plant, TwoMassesPlant)
     m1, m2, K, L, F0 = p.m1, p.m2, p.K, p.L, p.force
     n = round(duration / h) + 1
     t = np.arange(n) * h
     x1, v1, x2, v2 = 0.0, 0.0, L, 0.0
     positions, analytic = np.empty((n, 2)), np.empty((n, 2))
-    z = lab.to_modes(np.array([x1, x2, v1, v2]))
+    z = plant.to_modes(np.array([x1, x2, v1, v2]))
     impulse, energy_at_release = 0.0, None
     for k in range(n):
         positions[k] = x1, x2
-        analytic[k] = lab.from_modes(z)[:2]
-        force = F0 if t[k] < lab.push_time - 1e-12 else 0.0
+        analytic[k] = plant.from_modes(z)[:2]
+        force = F0 if t[k] < PUSH_TIME - 1e-12 else 0.0
         if energy_at_release is None and force == 0.0:
-            energy_at_release = float(lab.energy(np.array([x1, x2, v1, v2]))[0])
+            energy_at_release = float(plant.energy(np.array([x1, x2, v1, v2]))[0])
         if k == n - 1:
             break
         impulse += force * h
@@ -367,8 +397,8 @@ def delayed_coupling(lab: TwoMassesLab, h: float, duration: float = 3.0) -> Dela
         x1, v1 = x1 + v1 * h + 0.5 * f1 / m1 * h * h, v1 + f1 / m1 * h
         f2 = K * (L - (x2 - x1))  # cart 1's new position
         x2, v2 = x2 + v2 * h + 0.5 * f2 / m2 * h * h, v2 + f2 / m2 * h
-        z = lab.analytic_step(z, force, h)
-    energy_end = float(lab.energy(np.array([x1, x2, v1, v2]))[0])
+        z = plant.analytic_step(z, force, h)
+    energy_end = float(plant.energy(np.array([x1, x2, v1, v2]))[0])
     return DelayedCoupling(
         h=float(h),
         time=t,

@@ -29,7 +29,7 @@ def test_mujoco_follows_the_reduced_ode(run):
     lab, result = run
     traj = result.trajectory
     t, theta1 = traj.time, traj["state.theta1"]
-    assert lab.effective_inertia == pytest.approx(JEFF, rel=1e-12)
+    assert lab.plant.effective_inertia == pytest.approx(JEFF, rel=1e-12)
     # Constant torque from rest: theta1 = M t^2 / (2 Jeff), 30.5 rad at t = 2 s.
     k = np.searchsorted(t, 2.0)
     assert theta1[k] == pytest.approx(M * 2.0**2 / (2 * JEFF), abs=1e-5)
@@ -49,7 +49,7 @@ def test_the_slip_is_what_the_soft_constraint_predicts(run):
     lab, result = run
     traj = result.trajectory
     t, slip = traj.time, traj["derived.slip"]
-    c = lab.soft_constraint()
+    c = lab.plant.soft_constraint()
     # MuJoCo's own numbers (efc_R and efc_KBIP), derived from solref/solimp.
     d = mujoco_data(lab)
     assert d.efc_R[0] == pytest.approx(c["R"], rel=1e-9) and d.efc_KBIP[0, 2] == pytest.approx(0.999)
@@ -75,7 +75,7 @@ def test_the_belt_force_and_its_transient(run):
     assert np.max(np.abs(force[steady] - reduced[steady])) < 1e-6 * F
     # At the reversal (M -> -M) the belt carries only A / (A + R) of the change at once.
     k = np.searchsorted(t, 2.0)
-    carried = lab.soft_constraint()["carried"]
+    carried = lab.plant.soft_constraint()["carried"]
     assert force[k] == pytest.approx(F - carried * 2 * F, rel=1e-4)
     assert result.metrics["force_error"] == pytest.approx(2 * (1 - carried), rel=1e-3)
 
@@ -101,14 +101,14 @@ def test_a_softer_belt_slips_as_tc_squared_and_fails_the_spec(run):
 def test_linearization_is_the_reduced_model_plus_the_belts_mode(capsys):
     lab = BeltDriveLab()
     plant = lab.linearize("rest")
-    c = lab.soft_constraint()
+    c = lab.plant.soft_constraint()
     eig = np.sort_complex(np.linalg.eigvals(plant.A))
     # The slip's mode: s^2 + A/(A+R) (b s + k) = 0, -497 +- 41j.
     mode = np.sort_complex(np.roots([1.0, c["carried"] * c["b"], c["carried"] * c["k"]]))
     assert np.allclose(eig[:2], mode, rtol=1e-6)
     assert np.all(np.abs(eig[2:]) < 1e-3)  # the rigid rotation: a double integrator
     # Well below the belt's mode, theta1 / M is the reduced ODE's 1 / (Jeff s^2): (w / 500)^2 apart.
-    A, B, C = lab.analytic_linearization()
+    A, B, C = lab.plant.analytic_linearization()
     reduced = control.ss(A, B, C, 0)
     for w in (0.1, 1.0, 10.0):
         full = control.evalfr(plant[0, 0], 1j * w)

@@ -20,7 +20,7 @@ class Spy:
 
     def __init__(self, lab):
         Spy.told.append(lab.params.as_dict())
-        self.inner = lab.default_controller(lab.scenario("balance"))
+        self.inner = lab.task.default_controller(lab.scenario("balance"))
         self.sample_time = self.inner.sample_time
         self.state_estimate = self.inner.state_estimate
 
@@ -65,7 +65,7 @@ def test_the_variations_follow_from_the_seed_and_stay_in_the_bands():
 def test_a_controller_tuned_to_the_nominal_plant_passes_there_and_fails_under_variation():
     # Open loop: the voltage that holds exactly 1 rad/s on the nominal motor, no feedback at all.
     lab = reglab.load_lab("dc_motor")
-    (num,), den = lab.transfer_function_coefficients()
+    (num,), den = lab.plant.transfer_function_coefficients()
     volts = den[-1] / num  # 1 / DC gain
 
     class Fragile:

@@ -15,33 +15,37 @@ from conftest import cli
 import reglab
 from reglab import Lab, Reference, Requirement, Scenario, Spec
 from reglab.cli.commands import main
+from reglab.model.plant import MujocoPlantModel
+from reglab.model.task import Task
 
 BROKEN_XML = "<mujoco><worldbody><body name='b'><joint type='hinge'/><geom size='-1'/></body></worldbody></mujoco>"
 
 
-class BrokenLab(Lab):
-    """A lab whose MJCF does not compile (negative geom size)."""
+class BrokenPlant(MujocoPlantModel):
+    """A plant whose MJCF does not compile (negative geom size)."""
 
-    name = "broken"
-    title = "does not compile"
-    default_scenario = "s"
     mjcf = ""  # set by the fixture
+
+
+class BrokenTask(Task):
+    default_scenario = "s"
 
     def make_scenarios(self) -> Mapping[str, Scenario]:
         return {"s": Scenario("s", "", 1.0, Reference(()), Spec((Requirement("x", 1.0),)))}
 
-    def default_controller(self, scenario):
-        return None
 
-    def metrics(self, trajectory, scenario):
-        return {}
+class BrokenLab(Lab):
+    name = "broken"
+    title = "does not compile"
+    plant_type = BrokenPlant
+    task_type = BrokenTask
 
 
 @pytest.fixture
 def broken_lab(monkeypatch, tmp_path):
     path = tmp_path / "broken.xml"
     path.write_text(BROKEN_XML)
-    monkeypatch.setattr(BrokenLab, "mjcf", str(path))
+    monkeypatch.setattr(BrokenPlant, "mjcf", str(path))
     monkeypatch.setitem(reglab.model.registry.LABS, "broken", "test_cli:BrokenLab")
 
 

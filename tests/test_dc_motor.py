@@ -12,7 +12,7 @@ import reglab
 
 
 def test_plant_poles_and_gain():
-    num, den = DCMotorLab().transfer_function_coefficients()
+    num, den = DCMotorLab().plant.transfer_function_coefficients()
     assert np.allclose(np.sort(np.roots(den).real), [-10.0, -2.0], atol=0.01)
     assert num[0] / den[-1] == pytest.approx(0.0999, abs=1e-4)
 
@@ -40,10 +40,10 @@ def test_closed_loop_matches_an_independent_sampled_data_model():
     # with no noise, no load and no saturation the speeds agree at the samples to the plugin's RK4 accuracy.
     lab = DCMotorLab(None, {"noise_width": 0.0, "load_torque": 0.0})
     result = reglab.run(lab)
-    num, den = lab.transfer_function_coefficients()
+    num, den = lab.plant.transfer_function_coefficients()
     ts = lab.params.control_period
     plant = control.c2d(control.tf2ss(num, den), ts, method="zoh")
-    pid = lab.default_controller(lab.scenario("step"))
+    pid = lab.task.default_controller(lab.scenario("step"))
     x = np.zeros(plant.nstates)
     speeds = []
     for t in result.trajectory.time:

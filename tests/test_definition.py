@@ -5,10 +5,12 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from reglab.labs.pendulum import PendulumLab
+from reglab.labs.pendulum import PendulumLab, PendulumPlant, PendulumTask
 
 import reglab
 from reglab import Line, Requirement, Spec
+from reglab.model.ports import StatePort
+from reglab.model.presentation import Presentation
 
 
 def _with_spec(*requirements: Requirement) -> type[PendulumLab]:
@@ -34,28 +36,37 @@ def test_a_requirement_drawn_beside_a_column_no_run_has_is_refused():
         _with_spec(Requirement("peak_torque", 10.0, "<=", "input.torq"))()
 
 
+def _presented(presentation: type[Presentation]) -> type[PendulumLab]:
+    class Presented(PendulumLab):
+        presentation_type = presentation
+
+    return Presented
+
+
 def test_a_panel_naming_an_unknown_column_is_refused():
-    class Misdrawn(PendulumLab):
+    class Misdrawn(Presentation):
         def panels(self):
             return [("angle", ["state.theta", "state.thta"])]
 
     with pytest.raises(RuntimeError, match=r"panel 'angle' names 'state.thta', which no run has; the columns are"):
-        Misdrawn()
+        _presented(Misdrawn)()
 
 
 def test_a_line_for_an_unknown_signal_is_refused():
-    class Mislined(PendulumLab):
+    class Mislined(Presentation):
         def lines(self, scenario):
             return (Line("limit", "derived.energy", 1.0),)
 
     with pytest.raises(RuntimeError, match=r"line limit names 'derived.energy', which no run has"):
-        Mislined()
+        _presented(Mislined)()
 
 
 def test_the_labs_own_controller_must_report_the_signals_its_panels_name():
-    class Expectant(PendulumLab):
+    class ExpectantPresentation(Presentation):
         def panels(self):
             return [*super().panels(), ("innovation", ["signal.innovation_thta"])]
+
+    Expectant = _presented(ExpectantPresentation)
 
     lab = Expectant()  # controller signals are the controller's: checked when it connects
     with pytest.raises(
@@ -70,23 +81,111 @@ def test_the_labs_own_controller_must_report_the_signals_its_panels_name():
     reglab.run(lab, controller=Mine(), duration=0.1)  # another controller: the lab's signals are not its own
 
 
-def test_metrics_that_differ_from_the_declared_ones_are_a_lab_error():
-    class Forgetful(PendulumLab):
-        def metrics(self, trajectory, scenario):
-            out = super().metrics(trajectory, scenario)
-            del out["peak_torque"]
-            return out
+def test_a_metric_carries_its_computation_so_the_judged_metrics_are_the_declared_ones():
+    # A task's metrics are its methods marked @metric: each declared metric is computed, and nothing else.
+    lab = reglab.load_lab("pendulum")
+    declared = [m.name for m in lab.metric_definitions()]
+    assert declared == ["settling_time", "steady_state_error", "estimate_error_rms", "peak_torque"]
+    assert list(reglab.run(lab, duration=5.0).metrics) == declared
 
-    with pytest.raises(RuntimeError, match=r"the metrics computed and declared differ in peak_torque"):
-        reglab.run(Forgetful())
+    # A metric declared without a computation is refused when the lab is made, before anything runs.
+    class Forgetful(PendulumTask):
+        def metric_definitions(self):
+            return tuple(
+                dataclasses.replace(m, compute=None) if m.name == "peak_torque" else m
+                for m in super().metric_definitions()
+            )
+
+    class ForgetfulLab(PendulumLab):
+        task_type = Forgetful
+
+    with pytest.raises(RuntimeError, match=r"scenario balance: metric peak_torque has no computation"):
+        ForgetfulLab()
 
 
 def test_an_operating_point_without_a_description_is_refused():
-    class Mute(PendulumLab):
+    class Mute(PendulumPlant):
         operating_point_descriptions = {"upright": "balanced"}  # noqa: RUF012
 
+    class MuteLab(PendulumLab):
+        plant_type = Mute
+
     with pytest.raises(RuntimeError, match=r"operating point 'hanging' has no description"):
-        Mute()
+        MuteLab()
+
+
+def _with_plant(plant: type[PendulumPlant]) -> type[PendulumLab]:
+    class Planted(PendulumLab):
+        plant_type = plant
+
+    return Planted
+
+
+def test_states_listed_out_of_the_models_order_are_refused():
+    # Velocity before position, the same count: without the binding this ran and reported nonsense.
+    class Swapped(PendulumPlant):
+        def make_states(self):
+            theta, theta_dot = super().make_states()
+            return (theta_dot, theta)
+
+    with pytest.raises(RuntimeError) as info:
+        _with_plant(Swapped)()
+    message = str(info.value)
+    assert (
+        "state theta_dot is joint hinge's velocity, entry 1 of [qpos, qvel, act], but is listed as entry 0" in message
+    )
+    assert "list the states in the model's order: joint hinge's position, joint hinge's velocity" in message
+
+    class Unbound(PendulumPlant):
+        def make_states(self):
+            return (StatePort("theta", "rad"), StatePort("theta_dot", "rad/s"))
+
+    with pytest.raises(RuntimeError, match=r"state theta names no joint or actuator; bind it: StatePort\('theta'"):
+        _with_plant(Unbound)()
+
+    class Misnamed(PendulumPlant):
+        def make_states(self):
+            return (
+                StatePort("theta", "rad", joint="hnge"),
+                StatePort("theta_dot", "rad/s", joint="hinge", quantity="velocity"),
+            )
+
+    with pytest.raises(RuntimeError, match=r"state theta names joint 'hnge'; the joints are hinge"):
+        _with_plant(Misnamed)()
+
+
+def test_an_edit_naming_an_element_the_mjcf_lacks_is_one_line_naming_the_ones_it_has():
+    class Typo(PendulumPlant):
+        def edit_model(self, mjcf):
+            mjcf.body("pol").mass = 2.0
+
+    with pytest.raises(RuntimeError) as info:
+        _with_plant(Typo)()
+    message = str(info.value)
+    assert (
+        message
+        == "lab pendulum: edit_model names body 'pol', which pendulum.xml does not have; its bodies are world, pole"
+    )
+
+
+def test_a_plant_model_reading_a_controller_parameter_is_refused():
+    # A sweep shares a plant model between members whose plant parameters agree: it may not read a gain.
+    class Greedy(PendulumPlant):
+        def make_outputs(self):
+            del self.params.q_theta  # not even a deletion
+            return super().make_outputs()
+
+    class Peeking(PendulumPlant):
+        def make_outputs(self):
+            assert self.params.q_theta > 0
+            return super().make_outputs()
+
+    with pytest.raises(
+        RuntimeError, match=r"the plant model reads parameter q_theta \(a controller parameter\); .* also_reads"
+    ):
+        _with_plant(Peeking)()
+    with pytest.raises(AttributeError):
+        _with_plant(Greedy)()
 
 
 def test_guides_come_from_the_requirements():

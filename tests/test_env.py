@@ -14,7 +14,7 @@ def test_one_episode_balances_through_dm_env():
     lab = reglab.load_lab("pendulum", "thesis")
     scenario = lab.scenario("balance")
     env = make_environment(lab, "balance", seed=0)
-    policy = lab.default_controller(scenario)
+    policy = lab.task.default_controller(scenario)
     policy.reset()
     spec = env.action_spec()
     assert spec.shape == (1,) and spec.minimum[0] == -20 and spec.maximum[0] == 20

@@ -72,7 +72,7 @@ def test_the_environments_first_episode_is_the_runners_run(name, scenario_name):
     lab = reglab.load_lab(name)
     scenario = lab.scenario(scenario_name)
     env = make_environment(lab, scenario_name, seed=4)
-    ys, us, rewards = _drive(env, lab.default_controller(scenario), scenario)
+    ys, us, rewards = _drive(env, lab.task.default_controller(scenario), scenario)
     traj = result.trajectory
     assert len(ys) == len(traj)
     assert np.array_equal(ys, traj.values("output"))

@@ -37,7 +37,7 @@ def runs():
 
 # ------------------------------------------------------------------ realizations
 def test_ff_is_realized_in_the_thesis_observable_canonical_form():
-    Ff = FeedforwardLab().feedforward()
+    Ff = FeedforwardLab().task.feedforward()
     # thesis 3.3.1, typed in.
     assert np.array_equal(Ff.A, [[-22, 1, 0], [-140, 0, 1], [-200, 0, 0]])
     assert np.allclose(Ff.B, [[-170], [-1260], [-1760]], rtol=0, atol=1e-12)
@@ -54,12 +54,12 @@ def test_ff_is_realized_in_the_thesis_observable_canonical_form():
 
 def test_plant_pid_and_reference_model_realize_spec_transfer_functions():
     lab = FeedforwardLab()
-    for realized, expected in ((lab.system, G), (lab.pid(), F), (lab.reference_model(), GM)):
+    for realized, expected in ((lab.plant.system, G), (lab.task.pid(), F), (lab.task.reference_model(), GM)):
         difference = control.tf(realized) - expected
         # A realization's tf equals the original when the difference has (numerically) zero numerator.
         assert np.max(np.abs(control.minreal(difference, verbose=False).num[0][0])) < 1e-9
-    assert np.allclose(lab.pid().D, [[7.11]], atol=1e-12)  # kp + kd / tf: F is biproper too
-    assert list(lab.system.state_labels) == ["x1", "x2", "x3"] and np.array_equal(lab.system.C, [[1, 0, 0]])
+    assert np.allclose(lab.task.pid().D, [[7.11]], atol=1e-12)  # kp + kd / tf: F is biproper too
+    assert list(lab.plant.system.state_labels) == ["x1", "x2", "x3"] and np.array_equal(lab.plant.system.C, [[1, 0, 0]])
 
 
 def test_observable_canonical_form_refuses_what_has_no_realization():
@@ -118,7 +118,7 @@ def test_the_lab_is_the_sampled_data_loop_python_control_builds(runs, scenario):
     if scenario == "pid":
         loop = control.feedback(Gd * Fd, 1)
     else:
-        Ffd = control.c2d(FeedforwardLab().feedforward(), h, "zoh")
+        Ffd = control.c2d(FeedforwardLab().task.feedforward(), h, "zoh")
         loop = control.feedback(Gd, Fd) * (Fd * Gmd + Ffd)
     t = result.trajectory.time
     y = control.forced_response(loop, t, result.trajectory["reference.r"]).outputs
@@ -256,7 +256,7 @@ def test_the_lti_lab_is_a_dm_env_environment(runs):
     lab = FeedforwardLab()
     scenario = lab.scenario("feedforward")
     env = make_environment("feedforward", "feedforward", seed=0)
-    policy = lab.default_controller(scenario)
+    policy = lab.task.default_controller(scenario)
     policy.reset()
     spec = env.action_spec()
     assert spec.shape == (1,) and spec.minimum[0] == -1e3 and spec.maximum[0] == 1e3

@@ -54,9 +54,9 @@ def test_the_observer_figure_is_python_controls_frequency_response():
     from reglab.model.registry import load_lab
 
     lab = load_lab("tanks")
-    ctrl = lab.default_controller(lab.scenario(None))
+    ctrl = lab.task.default_controller(lab.scenario(None))
     omega = np.array([1e-3, 0.1, 1.0])
-    _, gains = lab.observer_frequency_response(omega=omega)
+    _, gains = lab.task.observer_frequency_response(omega=omega)
     K = ctrl.kalman_design.gain
     observer = control.ss(ctrl.Ad - K @ ctrl.C, np.hstack([ctrl.Bd, K]), np.eye(4), 0, ctrl.sample_time)
     response = observer.frequency_response(omega)

@@ -124,7 +124,7 @@ def test_assembled_start_closes_the_loop_exactly(params, branch, scenario):
     assert np.abs(d.efc_pos[rows]).max() < 1e-14 * (L1 + L2)
     assert np.abs(d.efc_vel[rows]).max() < 1e-13 * (L1 + L2)
     # The start is where the scenario says (the reach start, or the square's first corner).
-    expected = [lab.params.start_x, lab.params.start_y] if scenario == "reach" else lab.square_corners()[0]
+    expected = [lab.params.start_x, lab.params.start_y] if scenario == "reach" else lab.task.square_corners()[0]
     assert np.allclose(d.site("tip1").xpos[:2], expected, atol=1e-12)
 
 
@@ -269,7 +269,7 @@ def test_small_step_closed_loop_matches_the_linear_model(params):
 def test_triple_pole_rule_gives_the_parameter_sets_gains():
     for params, omega in (("thesis", 2.5), ("desk", 8.0)):
         lab = lab_of(params)
-        rule = lab.triple_pole_gains(omega)
+        rule = lab.plant.triple_pole_gains(omega)
         assert lab.params.K2 == pytest.approx(rule["K2"], rel=0.005)  # the sets round K2
         assert lab.params.Ti == pytest.approx(rule["Ti"]) and lab.params.Td == pytest.approx(rule["Td"])
         p = lab.params
@@ -519,7 +519,7 @@ def test_recording_shows_linkage_path_targets_errors_torques_violation_and_det_h
     column = next(c for c in batch.schema.names if c.endswith("Points3D:positions"))
     corners = np.array(batch.column(column).to_pylist()[0])[:, :2]
     lab = lab_of("desk")
-    assert np.allclose(corners, lab.square_corners()[[1, 2, 3, 0]], atol=1e-6)
+    assert np.allclose(corners, lab.task.square_corners()[[1, 2, 3, 0]], atol=1e-6)
     batch = static["/world/tip_path"][0].to_record_batch()
     column = next(c for c in batch.schema.names if c.endswith("LineStrips3D:strips"))
     strip = np.array(batch.column(column).to_pylist()[0][0])

@@ -88,7 +88,7 @@ def test_thesis_rods_are_3_19_with_the_density():
 def test_mujoco_linearization_against_the_thesis_2d_model_and_the_explained_difference():
     lab = lab_for("thesis")
     mj = lab.linearize("upright")
-    thesis = lab.thesis_linear_model()
+    thesis = lab.plant.thesis_linear_model()
     A3, B3 = state_space(*analytic_upright(lab))
     scale_A, scale_B = np.abs(mj.A).max(), np.abs(mj.B).max()
     # The 2D model misses rod 1's and rod 3's axial inertia and the sections' w^2 terms:
@@ -121,7 +121,7 @@ def test_a_turning_arm_changes_the_linearization_the_thesis_says_it_does_not(arm
     ratio = turning.A[3, 1] / A_rest[3, 1]
     p = lab.params
     l3 = p.pendulum_length / 2
-    stiffening = (lab.pendulum_pivot_inertia - p.pendulum_axial_inertia) * arm_rate**2
+    stiffening = (lab.plant.pendulum_pivot_inertia - p.pendulum_axial_inertia) * arm_rate**2
     assert ratio == pytest.approx(1 + stiffening / (p.pendulum_mass * p.g * l3), rel=1e-9)
     assert ratio > 1.05
 
@@ -178,7 +178,7 @@ def test_qube_motor_is_the_dc_motor_ode(motor):
         direct = (1 - math.exp(-R * dt / L)) / R * torque_per_current[2:]
         assert np.allclose(full.B[2:4, 0], direct, rtol=1e-8)
     # Current residualized: the torque kt (V - km x3) / R with both frictions, for both motors.
-    reduced = lab.balance_model()
+    reduced = lab.plant.balance_model()
     A, B = state_space(M, K, D + np.diag([k * k / R, 0.0]), gain=k / R)
     assert np.abs(reduced.A - A).max() / np.abs(A).max() < 1e-9
     assert np.abs(reduced.B.ravel() - B).max() / np.abs(B).max() < 1e-9
@@ -223,7 +223,7 @@ def quanser_rotpen_upright(Jr: float, Jp: float, Dr: float, Dp: float):
 def qube_upright_in_quanser_states(lab: FurutaLab):
     """The lab's design model (MuJoCo's linearization, current residualized) with x2 -> alpha = -x2."""
     T = np.diag([1.0, -1.0, 1.0, -1.0])
-    plant = lab.balance_model()
+    plant = lab.plant.balance_model()
     return T @ plant.A @ T, T @ plant.B.ravel()
 
 
@@ -308,12 +308,12 @@ def test_energies_from_the_state_match_mujoco_and_the_controller_model(params):
     m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
     d = mujoco.MjData(m)
     hanging, _, _ = mujoco_energies(m, d, [0.0, math.pi], [0.0, 0.0])
-    free_arm = dataclasses.replace(lab.energy_model(), measure="available")
+    free_arm = dataclasses.replace(lab.task.energy_model(), measure="available")
     rng = np.random.default_rng(6)
     for _ in range(20):
         q, v = rng.uniform(-math.pi, math.pi, 2), rng.uniform(-6, 6, 2)
         energy, momentum, pendulum_kinetic = mujoco_energies(m, d, q, v)
-        _, _, T3, V3, E, H, E_available, E_pendulum = lab.energies(q, v)
+        _, _, T3, V3, E, H, E_available, E_pendulum = lab.plant.energies(q, v)
         # MuJoCo's own energy, measured from hanging at rest; its momentum about the vertical.
         assert E == pytest.approx(energy - hanging, rel=1e-12, abs=1e-15)
         assert H == pytest.approx(momentum, rel=1e-12, abs=1e-15)
@@ -323,7 +323,7 @@ def test_energies_from_the_state_match_mujoco_and_the_controller_model(params):
         # The controller's model from the parameters is the same function of the state.
         potential, total, h, available, _ = free_arm.evaluate(np.concatenate([q, v]))
         assert (potential, total, h, available) == (V3, E, H, E_available)
-        assert E_pendulum == pytest.approx(0.5 * lab.pendulum_pivot_inertia * v[1] ** 2 + V3, rel=1e-12)
+        assert E_pendulum == pytest.approx(0.5 * lab.plant.pendulum_pivot_inertia * v[1] ** 2 + V3, rel=1e-12)
         # (3.18d) with w3 the whole angular velocity of rod 3 counts a spin about its own
         # axis that a slender rod does not have: J3 x3^2 cos^2 x2 / 2 too much.
         J3, J3_axial = lab.params.pendulum_inertia, lab.params.pendulum_axial_inertia
@@ -334,9 +334,9 @@ def test_energies_from_the_state_match_mujoco_and_the_controller_model(params):
         v_G3_squared += (l3 * math.sin(q[1]) * v[1]) ** 2
         assert literal == pytest.approx(0.5 * m3 * v_G3_squared + 0.5 * J3 * (v[0] ** 2 + v[1] ** 2), rel=1e-12)
     # Upright at rest the pendulum holds Er = 2 m g l (for the QUBE: 2 mp g lp = 0.0304 J).
-    assert lab.energies(np.zeros(2), np.zeros(2))[3] == pytest.approx(lab.reference_energy, rel=1e-12)
+    assert lab.plant.energies(np.zeros(2), np.zeros(2))[3] == pytest.approx(lab.plant.reference_energy, rel=1e-12)
     if params == "qube-servo-2":
-        assert lab.reference_energy == pytest.approx(2 * 0.024 * 9.81 * 0.129 / 2, rel=1e-12)
+        assert lab.plant.reference_energy == pytest.approx(2 * 0.024 * 9.81 * 0.129 / 2, rel=1e-12)
 
 
 def mujoco_upright_inertia(lab) -> float:
@@ -358,7 +358,7 @@ def test_frictionless_open_loop_conserves_energy_momentum_and_the_available_ener
     for i in range(5000):
         mujoco.mj_step(lab.model, d)
         if i % 100 == 0:
-            rows.append(lab.energies(d.qpos.copy(), d.qvel.copy()))
+            rows.append(lab.plant.energies(d.qpos.copy(), d.qvel.copy()))
     rows = np.array(rows)
     # RK4 at 1 ms over 5 s: drift about 1e-10 (measured 9e-11).
     for column in (4, 5, 6):
@@ -399,7 +399,7 @@ def test_swing_up_reaches_the_top_and_the_supervisor_catches_it(params):
     assert np.all(np.isclose(np.abs(u), limit) | (u == 0.0)), "bang-bang: full input or off"
     assert abs(tr["derived.x2_wrapped"][catch]) < lab.params.controllerswitchvalue
     # The swing-up's energy reached Er before the catch.
-    assert tr["signal.swingup_energy"][catch - 1] >= 0.9 * lab.reference_energy
+    assert tr["signal.swingup_energy"][catch - 1] >= 0.9 * lab.plant.reference_energy
     assert result.metrics["upright_hold"] >= 5.0
 
 
@@ -428,7 +428,7 @@ def test_fall_back_to_swing_up_and_catch_again(params, push):
     lab = lab_for(params)
     base = lab.scenario("balance")
     scenario = dataclasses.replace(base, disturbances=(Disturbance("push", "pendulum", push, 1.0, 1.1),))
-    tr = reglab.simulate(lab, scenario, lab.default_controller(scenario))
+    tr = reglab.simulate(lab, scenario, lab.task.default_controller(scenario))
     mode, angle = tr["signal.mode"], tr["derived.x2_wrapped"]
     falls = np.flatnonzero(np.diff(mode) < 0) + 1
     catches = np.flatnonzero(np.diff(mode) > 0) + 1
@@ -442,7 +442,7 @@ def test_fall_back_to_swing_up_and_catch_again(params, push):
         # The fall left more than upperElevel in the frictionless model: the guard braked it
         # back down (at the limit) before the catch, where waiting would never have ended.
         swinging = mode == SWING_UP
-        Er = lab.reference_energy
+        Er = lab.plant.reference_energy
         assert tr["signal.swingup_energy"][swinging].max() > 1.1 * Er
         braking = swinging & (tr["signal.guard"] == 1) & (tr["signal.u_command"] != 0)
         assert np.count_nonzero(braking) > 0
@@ -452,10 +452,10 @@ def test_fall_back_to_swing_up_and_catch_again(params, push):
 @pytest.mark.parametrize("params", SETS)
 def test_the_thesis_text_taken_literally_does_not_swing_up(params):
     lab = lab_for(params)
-    p, Er = lab.params, lab.reference_energy
-    good = lab.default_controller(lab.scenario("swingup"))
+    p, Er = lab.params, lab.plant.reference_energy
+    good = lab.task.default_controller(lab.scenario("swingup"))
     literal = EnergySwingUp(
-        lab.energy_model(),
+        lab.task.energy_model(),
         p.input_limit,
         p.switchvalue * Er,
         p.energymultiplier,
@@ -660,8 +660,8 @@ def test_the_balance_design_reports_python_controls_continuous_lq_gain_beside_it
 
     lab = load_lab("furuta")
     p = lab.params
-    design = lab.default_controller(lab.scenario(None)).design["balance"]
+    design = lab.task.default_controller(lab.scenario(None)).design["balance"]
     Q1 = np.diag([p.q_arm, p.q_pendulum, p.q_arm_rate, p.q_pendulum_rate])
-    K, _, _ = control.lqr(lab.balance_model(), Q1, [[p.q_input]])
+    K, _, _ = control.lqr(lab.plant.balance_model(), Q1, [[p.q_input]])
     np.testing.assert_allclose(design["L_continuous"], K, rtol=1e-8)
     assert not np.allclose(design["L"], K, rtol=1e-3)  # the sampled design is another gain

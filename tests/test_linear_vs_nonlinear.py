@@ -128,7 +128,7 @@ def test_the_machinery_on_the_four_tanks():
     # What the tanks lab needs: its operating point x0 and one call.  Levels scaled by (1 + a):
     # the outflow's square root makes the error first order in a.
     lab = reglab.load_lab("tanks", "thesis")
-    x0 = lab.x0
+    x0 = lab.plant.x0
     scenario = comparison_scenario(
         lab,
         operating_point="x0",

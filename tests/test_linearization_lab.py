@@ -33,7 +33,7 @@ def test_every_lab_linearizes_at_every_operating_point(capsys, name):
     m = lab.model
     n = 2 * m.nv + m.na
     dt = lab.control_period
-    h = lab.plant_timestep()
+    h = lab.plant.plant_timestep()
     for point in lab.operating_points:
         continuous = linearize(capsys, name, "--at", point)
         discrete = linearize(capsys, name, "--at", point, "--dt", str(dt))

@@ -17,7 +17,7 @@ import reglab
 def test_pendulum_matches_the_analytic_model(params, at):
     lab = reglab.load_lab("pendulum", params)
     plant = lab.linearize(at)
-    A, B, C = lab.analytic_linearization(at)
+    A, B, C = lab.plant.analytic_linearization(at)
     # Central differences: truncation O(h^2) with h = 1e-6, round-off ~1e-10.
     assert np.allclose(plant.A, A, atol=1e-8)
     assert np.allclose(plant.B, B, atol=1e-8)

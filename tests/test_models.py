@@ -17,7 +17,7 @@ import reglab
 from reglab.model.assets import mjcf_path
 from reglab.model.plugins import load_plugins
 
-MUJOCO_LABS = [name for name in reglab.lab_names() if reglab.lab_class(name).mjcf]
+MUJOCO_LABS = [name for name in reglab.lab_names() if hasattr(reglab.lab_class(name).plant_type, "mjcf")]
 FIELDS = (
     "body_mass",
     "body_inertia",
@@ -46,7 +46,7 @@ FIELDS = (
 
 def alone(name: str) -> mujoco.MjModel:
     load_plugins()  # the four tanks' MJCF names reglab.fourtank
-    return mujoco.MjModel.from_xml_path(str(mjcf_path(reglab.lab_class(name).mjcf)))
+    return mujoco.MjModel.from_xml_path(str(mjcf_path(reglab.lab_class(name).plant_type.mjcf)))
 
 
 @pytest.mark.parametrize("name", MUJOCO_LABS)
@@ -67,9 +67,9 @@ def test_the_operating_points_are_the_keyframes():
     assert pendulum.operating_point("hanging").qpos.tolist() == [math.pi]
     tanks = reglab.load_lab("tanks", "johansson-minimum-phase")  # recomputed from the set's pump voltages
     point = tanks.operating_point("x0")
-    assert np.array_equal(point.act, tanks.x0) and np.array_equal(point.ctrl, [3.0, 3.0])
+    assert np.array_equal(point.act, tanks.plant.x0) and np.array_equal(point.ctrl, [3.0, 3.0])
     arm = reglab.load_lab("fivebar", "desk")
-    assert np.array_equal(arm.operating_point("target").qpos, arm.qpos_at_tip(0.08, 0.20))
+    assert np.array_equal(arm.operating_point("target").qpos, arm.plant.qpos_at_tip(0.08, 0.20))
     # A target outside the workspace has no operating point (its scenario refuses it with the reason).
     with pytest.raises(reglab.ReglabError, match="outside the arm's workspace"):
         reglab.load_lab("fivebar", overrides={"target_x": 5.0})

@@ -36,7 +36,7 @@ def test_prefilter_is_thesis_equation_3_6(params):
 @pytest.mark.parametrize("params", ["thesis", "physical"])
 def test_kalman_gain_solves_its_riccati_equation(params):
     lab = reglab.load_lab("pendulum", params)
-    ctrl = lab.default_controller(lab.scenario("balance"))
+    ctrl = lab.task.default_controller(lab.scenario("balance"))
     k = ctrl.kalman_design
     Ad = scipy.linalg.expm(ctrl.plant.A * ctrl.sample_time)
     Qd = sampled_noise(ctrl.plant, k.R1, ctrl.sample_time, N=ctrl.N)
@@ -47,7 +47,7 @@ def test_kalman_gain_solves_its_riccati_equation(params):
 
 
 def test_continuous_kalman_gain_and_the_thesis_published_k():
-    A, _B, C = reglab.load_lab("pendulum", "thesis").analytic_linearization()
+    A, _B, C = reglab.load_lab("pendulum", "thesis").plant.analytic_linearization()
     N = np.array([[0.0], [1.0]])
     # The thesis's K is not a Kalman gain of this model: (3.5)'s (1,1) entry would need
     # (N R1 N^T)_11 = R2 (k1^2 - 2 k2) < 0.
@@ -121,7 +121,7 @@ def test_nonlinear_static_error_is_the_fixed_point_of_the_loop(run_lab, params):
     # controller and observer: solve it independently and compare.
     result = run_lab("pendulum", params, 0, noise_width=0.0)
     lab = reglab.load_lab("pendulum", params, {"noise_width": 0.0})
-    ctrl = lab.default_controller(lab.scenario("balance"))
+    ctrl = lab.task.default_controller(lab.scenario("balance"))
     p = lab.params
     c = p.H * p.m * p.g / 2
     r = 0.2

@@ -45,7 +45,7 @@ def tank_data(lab, levels, pumps):
 )
 def test_fourtank_matches_the_ode_solved_by_scipy(params, dt, tolerance):
     lab = TanksLab(params, {"timestep": dt})
-    x_start, u = 0.5 * lab.x0, 1.2 * lab.u0
+    x_start, u = 0.5 * lab.plant.x0, 1.2 * lab.plant.u0
     d = tank_data(lab, x_start, u)
     steps = round(200 / dt)
     levels = np.empty((steps, 4))
@@ -55,9 +55,15 @@ def test_fourtank_matches_the_ode_solved_by_scipy(params, dt, tolerance):
     t = np.arange(1, steps + 1) * lab.model.opt.timestep
     f = tank_dynamics(lab.params)
     ref = scipy.integrate.solve_ivp(
-        lambda t, x: f(t, x, u), (0, t[-1]), x_start, t_eval=t, rtol=1e-12, atol=1e-14 * lab.x0.max(), method="DOP853"
+        lambda t, x: f(t, x, u),
+        (0, t[-1]),
+        x_start,
+        t_eval=t,
+        rtol=1e-12,
+        atol=1e-14 * lab.plant.x0.max(),
+        method="DOP853",
     )
-    assert np.abs(levels - ref.y.T).max() < tolerance * lab.x0.max()
+    assert np.abs(levels - ref.y.T).max() < tolerance * lab.plant.x0.max()
 
 
 def test_fourtank_transition_fd_is_the_thesis_linearization():
@@ -65,7 +71,7 @@ def test_fourtank_transition_fd_is_the_thesis_linearization():
     lab = TanksLab("thesis")
     m = copy.copy(lab.model)
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    d = tank_data(lab, lab.x0, lab.u0)
+    d = tank_data(lab, lab.plant.x0, lab.plant.u0)
     A, B = np.zeros((4, 4)), np.zeros((4, 2))
     mujoco.mjd_transitionFD(m, d, 1e-7, True, A, B, None, None)
     dt = m.opt.timestep
@@ -93,7 +99,7 @@ def test_control_is_clamped_to_ctrlrange():
     lab = TanksLab("thesis")
     results = []
     for pumps in ([10.0, 0.0], [50.0, -5.0]):
-        d = tank_data(lab, lab.x0, pumps)
+        d = tank_data(lab, lab.plant.x0, pumps)
         for _ in range(100):
             mujoco.mj_step(lab.model, d)
         results.append(d.act.copy())
@@ -117,8 +123,8 @@ def test_delay_is_honoured(integrator):
     runs = []
     for model in (plain_model, delayed):
         # reglab's plant: its reset fills the delay buffers with the control it starts under.
-        plant = MujocoSingle(model, lab.output_map())
-        plant.reset(0, lab.x0, lab.u0)
+        plant = MujocoSingle(model, lab.plant.output_map())
+        plant.reset(0, lab.plant.x0, lab.plant.u0)
         X, U = np.zeros((1, 101, 4)), np.tile([3.0, 0.5], (1, 101, 1))
         _, advance = plant.bind(X, U, [0.1 * k for k in range(101)], 1)
         levels = []
@@ -127,7 +133,7 @@ def test_delay_is_honoured(integrator):
             levels.append(plant.data.act.copy())
         runs.append(np.array(levels))
     plain, late = runs
-    assert np.allclose(late[:19], lab.x0, atol=1e-12), "nothing happens before the delay has passed"
+    assert np.allclose(late[:19], lab.plant.x0, atol=1e-12), "nothing happens before the delay has passed"
     if integrator == "EULER":
         # One control read per step: the delayed run is the plain one, 20 steps late, exactly.
         assert np.array_equal(late[20:], plain[:-20])
@@ -140,7 +146,7 @@ def test_delay_is_honoured(integrator):
 
 def test_copy_is_independent_and_rollout_matches_mj_step():
     lab = TanksLab("thesis")
-    d = tank_data(lab, lab.x0, [2.0, 0.5])
+    d = tank_data(lab, lab.plant.x0, [2.0, 0.5])
     mujoco.mj_step(lab.model, d)
     twin = copy.copy(d)
     for _ in range(20):
@@ -154,11 +160,11 @@ def test_copy_is_independent_and_rollout_matches_mj_step():
     del twin  # the copy frees its own plugin data
 
     state0 = np.empty(mujoco.mj_stateSize(lab.model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-    start = tank_data(lab, lab.x0, [0.0, 0.0])
+    start = tank_data(lab, lab.plant.x0, [0.0, 0.0])
     mujoco.mj_getState(lab.model, start, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     controls = np.tile([2.0, 0.5], (50, 1))
     states, _ = rollout.rollout(lab.model, mujoco.MjData(lab.model), state0, controls[None])
-    loop = tank_data(lab, lab.x0, [2.0, 0.5])
+    loop = tank_data(lab, lab.plant.x0, [2.0, 0.5])
     for k in range(50):
         mujoco.mj_step(lab.model, loop)
         assert np.array_equal(states[0, k, -4:], loop.act)
@@ -237,12 +243,15 @@ def test_dcmotor_actdim_is_validated():
 
 
 def test_bad_plugin_config_through_a_lab_is_one_line(monkeypatch):
-    class BrokenTanks(TanksLab):
-        def edit_model(self, spec):
-            super().edit_model(spec)
-            config = dict(spec.plugins[0].config)
+    class BrokenPlant(TanksLab.plant_type):  # type: ignore[name-defined]
+        def edit_model(self, mjcf):
+            super().edit_model(mjcf)
+            config = dict(mjcf.plugins[0].config)
             config["gamma1"] = "2"
-            spec.plugins[0].config = config
+            mjcf.plugins[0].config = config
+
+    class BrokenTanks(TanksLab):
+        plant_type = BrokenPlant
 
     with pytest.raises(reglab.ReglabError) as info:
         BrokenTanks()
@@ -433,7 +442,7 @@ def test_a_nan_pump_voltage_stops_both_pumps():
     lab = TanksLab("thesis")
     runs = []
     for pumps in ([np.nan, 5.0], [0.0, 0.0]):
-        d = tank_data(lab, lab.x0, pumps)
+        d = tank_data(lab, lab.plant.x0, pumps)
         runs.append(_trajectory(lab.model, d, [pumps] * 10))
     assert np.array_equal(runs[0], runs[1])
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from reglab.labs.fivebar import FiveBarLab
 from reglab.labs.furuta import FurutaLab
-from reglab.labs.pendulum import PendulumLab
+from reglab.labs.pendulum import PendulumLab, PendulumPlant
 
 import reglab
 from reglab.cli.commands import main
@@ -94,7 +94,8 @@ def _lab_on(cls, xml: str, tmp_path: Path, name: str):
     """An instance of ``cls`` whose MJCF is ``xml`` (written to ``tmp_path``)."""
     path = tmp_path / f"{name}.xml"
     path.write_text(xml)
-    return type(f"Reordered{cls.__name__}", (cls,), {"mjcf": str(path)})()
+    plant = type(f"Reordered{cls.plant_type.__name__}", (cls.plant_type,), {"mjcf": str(path)})
+    return type(f"Reordered{cls.__name__}", (cls,), {"plant_type": plant})()
 
 
 def test_reordering_the_sensors_or_actuators_in_the_mjcf_changes_nothing_a_controller_reads(tmp_path):
@@ -120,9 +121,12 @@ def test_reordering_the_sensors_or_actuators_in_the_mjcf_changes_nothing_a_contr
 
 
 def test_a_deviation_input_is_its_operating_value_plus_what_the_controller_returns():
-    class Offset(PendulumLab):
+    class OffsetPlant(PendulumPlant):
         def make_inputs(self):
             return (InputPort("torque", "N m", "hinge torque U", reference="deviation", operating_value=0.3),)
+
+    class Offset(PendulumLab):
+        plant_type = OffsetPlant
 
     lab = Offset("thesis", {"noise_width": 0.0})
     assert lab.inputs["torque"].meaning == "deviation from 0.3 N m"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -111,9 +112,16 @@ def test_state_past_its_limit_stops_the_run_and_keeps_the_rows():
 
 def test_physics_blow_up_is_caught():
     # A feather-light rod under a huge torque: qacc beyond MuJoCo's bound in one step.
-    lab = reglab.load_lab("pendulum", "thesis", {"m": 1e-6, "J": 5e-6, "torque_limit": 1e6, "noise_width": 0.0})
-    # No state ranges: let MuJoCo fail.
-    lab.states = reglab.Ports("state", [reglab.StatePort(s.name, s.unit) for s in lab.states])
+    from reglab.labs.pendulum import PendulumLab, PendulumPlant
+
+    class Unbounded(PendulumPlant):
+        def make_states(self):  # no state ranges: let MuJoCo fail
+            return [dataclasses.replace(s, low=-math.inf, high=math.inf) for s in super().make_states()]
+
+    class UnboundedLab(PendulumLab):
+        plant_type = Unbounded
+
+    lab = UnboundedLab("thesis", {"m": 1e-6, "J": 5e-6, "torque_limit": 1e6, "noise_width": 0.0})
 
     class Huge:
         def step(self, t, y, r):
@@ -306,9 +314,9 @@ def test_each_sample_is_raw_mujocos_state_and_sensors_at_that_instant(lab_name, 
     d.qpos[:], d.qvel[:], d.act[:] = start[:nq], start[nq : nq + nv], start[nq + nv :]
     d.ctrl[:] = u0
     mujoco.mj_forward(m, d)
-    noise = lab.measurement_noise(np.random.default_rng(4), len(traj))
+    noise = lab.plant.measurement_noise(np.random.default_rng(4), len(traj))
     k = round(lab.control_period / m.opt.timestep)
-    outputs = lab.output_map()
+    outputs = lab.plant.output_map()
     for i in range(len(traj)):
         assert np.array_equal(traj.values("state")[i], np.concatenate([d.qpos, d.qvel, d.act])), i
         y = np.empty(len(lab.outputs))

@@ -25,7 +25,7 @@ def thesis_lab():
 
 
 def test_operating_point_is_the_thesis_x0(thesis_lab):
-    assert np.allclose(thesis_lab.x0, [1.27421, 1.27421, 0.624363, 0.624363], atol=1e-5)
+    assert np.allclose(thesis_lab.plant.x0, [1.27421, 1.27421, 0.624363, 0.624363], atol=1e-5)
 
 
 def test_linearization_from_mujoco_matches_3_12(thesis_lab):
@@ -34,7 +34,7 @@ def test_linearization_from_mujoco_matches_3_12(thesis_lab):
     assert np.allclose(plant.A, A_312, atol=1e-5)
     assert np.allclose(plant.B, B_312, atol=1e-9)
     assert np.array_equal(plant.C, np.eye(4)[:2])
-    A, B, _ = thesis_lab.analytic_linearization()
+    A, B, _ = thesis_lab.plant.analytic_linearization()
     assert np.allclose(plant.A, A, atol=1e-9) and np.allclose(plant.B, B, atol=1e-12)
 
 
@@ -48,9 +48,9 @@ def test_thesis_lq_gain_and_prefilter(thesis_lab):
 
 def test_thesis_kalman_gain_is_the_transposed_riccati_equation(thesis_lab):
     # Reproduced by the control-form equation with A where the filter needs A^T ...
-    assert np.allclose(thesis_lab.thesis_kalman_gain(), THESIS_K, atol=2e-6)
+    assert np.allclose(thesis_lab.task.thesis_kalman_gain(), THESIS_K, atol=2e-6)
     # ... which is not the filter equation (3.14) for that noise model: the correct gain differs.
-    A, _, C = thesis_lab.analytic_linearization()
+    A, _, C = thesis_lab.plant.analytic_linearization()
     N = np.array([[1.0], [1.0], [0.0], [0.0]])
     correct = kalman(control.ss(A, np.zeros((4, 2)), C, 0), [[1.0]], np.eye(2), N=N)
     assert care_residual(A.T, C.T, N.T, [[1.0]], np.eye(2), correct.covariance) < 1e-10
@@ -85,20 +85,20 @@ def test_the_thesis_set_is_non_minimum_phase(thesis_lab):
 @pytest.mark.parametrize("params", SETS)
 def test_operating_point_finder_round_trip(params):
     lab = TanksLab(params)
-    u, levels = lab.pumps_for_levels(*lab.x0[:2])
-    assert np.allclose(u, lab.u0, rtol=1e-10)
-    assert np.allclose(levels, lab.x0, rtol=1e-10)
+    u, levels = lab.plant.pumps_for_levels(*lab.plant.x0[:2])
+    assert np.allclose(u, lab.plant.u0, rtol=1e-10)
+    assert np.allclose(levels, lab.plant.x0, rtol=1e-10)
     assert np.allclose(levels_for_pumps(lab.params, *u), levels)
 
 
 def test_operating_point_finder_refuses_what_the_pumps_cannot_do(thesis_lab):
     with pytest.raises(reglab.ReglabError, match=r"need pump voltages \(.*\) V, outside the pumps' range \[0, 10\] V"):
-        thesis_lab.pumps_for_levels(200.0, 1.0)
+        thesis_lab.plant.pumps_for_levels(200.0, 1.0)
     with pytest.raises(reglab.ReglabError, match="must be >= 0"):
-        thesis_lab.pumps_for_levels(-1.0, 1.0)
+        thesis_lab.plant.pumps_for_levels(-1.0, 1.0)
     balanced = TanksLab("thesis", {"gamma1": 0.5, "gamma2": 0.5})
     with pytest.raises(reglab.ReglabError, match="gamma1 \\+ gamma2 = 1"):
-        balanced.pumps_for_levels(1.0, 1.0)
+        balanced.plant.pumps_for_levels(1.0, 1.0)
 
 
 @pytest.fixture(scope="module")
@@ -127,9 +127,9 @@ def test_far_from_x0_the_linear_design_leaves_a_static_error(runs, params):
 def test_the_thesis_controller_at_r_4_has_its_static_error(thesis_lab):
     # The thesis's own continuous loop (L, Lr, its K) on the nonlinear plant, in deviation coordinates:
     # solve for its equilibrium at r = 4 directly (no simulation).  That is fig 3.13's "fairly large" error.
-    A, B, C = thesis_lab.analytic_linearization()
-    x0, u0, p = thesis_lab.x0, thesis_lab.u0, thesis_lab.params
-    K, r = thesis_lab.thesis_kalman_gain(), np.array([4.0, 4.0])
+    A, B, C = thesis_lab.plant.analytic_linearization()
+    x0, u0, p = thesis_lab.plant.x0, thesis_lab.plant.u0, thesis_lab.params
+    K, r = thesis_lab.task.thesis_kalman_gain(), np.array([4.0, 4.0])
 
     def residual(z):
         x, xhat = z[:4], z[4:]
@@ -145,7 +145,7 @@ def test_the_thesis_controller_at_r_4_has_its_static_error(thesis_lab):
 
 
 def test_observer_is_low_pass(thesis_lab):
-    omega, gains = thesis_lab.observer_frequency_response()
+    omega, gains = thesis_lab.task.observer_frequency_response()
     low, high = np.abs(gains["y1->x1"][0]), np.abs(gains["y1->x1"][-1])
     assert low == pytest.approx(1.0, abs=0.05)  # it follows a slow measurement
     assert high < 0.6 * low  # and attenuates fast noise (at the Nyquist frequency, pi rad/s at 1 Hz)

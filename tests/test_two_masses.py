@@ -27,7 +27,7 @@ def run():
 
 def test_mujoco_matches_the_eigenmode_solution(run):
     lab, result = run
-    assert lab.frequency == pytest.approx(W, rel=1e-12)
+    assert lab.plant.frequency == pytest.approx(W, rel=1e-12)
     # RK4 at 1 ms: omega dt = 0.012, error ~ (omega dt)^4 per radian of phase: 1e-10 m here.
     assert result.metrics["position_error"] < 1e-8
     assert result.metrics["energy_error"] < 1e-9  # E = W: nothing dissipates
@@ -38,7 +38,7 @@ def test_mujoco_matches_the_eigenmode_solution(run):
 def test_the_eigenmode_solution_is_the_linear_model_python_control_simulates(run):
     lab, result = run
     traj = result.trajectory
-    A, B, C = lab.analytic_linearization()
+    A, B, C = lab.plant.analytic_linearization()
     plant = control.ss(A, B, C, 0)
     # Zero-order hold: the force is held over each 10 ms sample, as the runner holds it.
     discrete = control.c2d(plant, traj.sample_time, "zoh")
@@ -65,7 +65,7 @@ def test_momentum_is_the_impulse_and_the_centre_of_mass_coasts(run):
 def test_linearization_and_mode_shapes(capsys):
     lab = TwoMassesLab()
     plant = lab.linearize("rest")
-    A, B, _ = lab.analytic_linearization()
+    A, B, _ = lab.plant.analytic_linearization()
     # A linear model: central differences are exact up to round-off.
     assert np.allclose(plant.A, A, atol=1e-8) and np.allclose(plant.B, B, atol=1e-8)
     eig, vectors = np.linalg.eig(plant.A)

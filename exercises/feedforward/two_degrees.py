@@ -17,7 +17,7 @@ class MyFeedforward:
         p = lab.params
         self.sample_time = h = p.control_period  # s
         s = control.tf("s")
-        G = lab.plant_model()  # the model: (10 s + 20) / (s^3 + 5 s^2 + 14 s + 24)
+        G = lab.task.design_model()  # the model: (10 s + 20) / (s^3 + 5 s^2 + 14 s + 24)
         F = p.kp + p.ki / s + p.kd * s / (p.tf * s + 1)  # the thesis's PID
         # TODO (task 1): the reference model Gm (natural frequency p.wm rad/s, damping p.zeta_m).
         Gm = control.tf([1.0], [1.0])  # for now the loop follows r itself

@@ -23,7 +23,7 @@ class JacobianTranspose:
         self.sample_time = lab.control_period  # s
         # Task-space inertia Lambda = (J M^-1 J^T)^-1 (kg) at the home pose (the reach's start): the mass
         # the tip "feels" in each direction there.
-        qpos = lab.qpos_at_tip(p.start_x, p.start_y)  # rad
+        qpos = lab.plant.qpos_at_tip(p.start_x, p.start_y)  # rad
         pts = loop_points(qpos, p.L1, p.L2)
         J = closed_chain_jacobian(np.concatenate([pts["p1"], pts["p2"], pts["tip1"]]))  # m/rad
         M = reduced_inertia(qpos, p.L1, p.L2, p.width, p.density)  # kg m^2

@@ -33,7 +33,7 @@ class MyScheduledTanks:
         self.p = lab.params  # nominal values
         # Until tasks 1 and 2 are done: the lab's own operating point x0 (for the pumps at pump1_op,
         # pump2_op) and the lab's linearization there, whatever the reference.
-        self.lab_point = (lab.u0, lab.x0)
+        self.lab_point = (lab.plant.u0, lab.plant.x0)
         self.lab_model = lab.linearize("x0")
         self.sample_time = self.p.control_period  # s
         self.C = np.eye(4)[:2]  # x1, x2 are measured

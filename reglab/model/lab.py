@@ -1,99 +1,68 @@
-"""What a lab is: a plant with named ports, typed parameters, operating points, scenarios and metrics.
+"""What a lab is: three small things made from its typed parameters: a plant model, a task and a presentation.
 
-A lab (one module in ``labs/`` beside one MJCF file in ``assets/mjcf/``) is a subclass of :class:`Lab`.
-It declares
+A lab (one module beside one MJCF file) is a subclass of :class:`Lab` that names
 
 * its parameters (:attr:`Lab.parameter_type`, a :class:`reglab.Parameters` dataclass) and the named
   *parameter sets* that change some of them;
-* its ports (:mod:`reglab.model.ports`): states (MuJoCo's ``[qpos, qvel, act]``), inputs (actuators, by
-  name), measured outputs (sensors plus seeded noise) and references;
-* its operating points, the MJCF's ``<keyframe>``s (for linearization and as start states);
-* its scenarios (:class:`reglab.Scenario`) and the metrics their specs are judged on
-  (:attr:`Lab.defined_metrics`), and its default controller.
+* its **plant model** (:attr:`Lab.plant_type`, a :class:`reglab.MujocoPlantModel` or
+  :class:`reglab.LtiPlantModel`): the MJCF and how the parameters are written into it, the named ports
+  (states bound to the model's joints and actuators, inputs, measured outputs, references, derived
+  signals), the operating points and the linearization there;
+* its **task** (:attr:`Lab.task_type`, a :class:`reglab.Task`): the scenarios, their metrics (each with
+  its computation) and specs, the default controller, the spread ``reglab check`` grades under;
+* its **presentation** (:attr:`Lab.presentation_type`, a :class:`reglab.Presentation`): the recording's
+  panels and lines, what it logs besides the trajectory, the lab page's picture.
 
-Everything a lab declares is checked when the lab is made: a spec naming a metric the lab does not
-compute, a panel or a line naming a column no run has, a scenario starting a state the lab lacks --
-each raises there, with the names the lab does have.  Running a lab is :func:`reglab.run`; the
-stepping loop lives in :mod:`reglab.simulation.loop`, once, for every lab.
+Everything a lab declares is checked when the lab is made: a spec naming a metric the task does not
+compute, a panel or a line naming a column no run has, a state listed out of the model's order, a
+scenario starting a state the lab lacks, ``edit_model`` naming an element the MJCF does not have -- each
+raises there, with the names the lab does have.  Running a lab is :func:`reglab.run`; the loop lives in
+:mod:`reglab.simulation.loop`, once, for every lab.
 """
 
 from __future__ import annotations
 
-import copy
-import dataclasses
-from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar, Generic, TypeVar, cast
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, TypeVar
 
 import control
 import mujoco
 import numpy as np
 
-from reglab.analysis import OperatingPoint, linearize, linearize_discrete, sensor_indices
 from reglab.errors import ReglabError
 from reglab.model.parameters import NoParameters, Parameters
+from reglab.model.plant import PLANT_GROUPS, PlantModel, PlantParameters, compiler_message
 from reglab.model.ports import InputPort, OutputPort, Port, Ports, ReferencePort, StatePort
+from reglab.model.presentation import Presentation
 from reglab.model.scenario import Scenario
-from reglab.model.spec import Line, Metric
-from reglab.simulation.plants import OutputMap
+from reglab.model.task import TASK_GROUPS, Task, Variations
 
 if TYPE_CHECKING:
+    from reglab.analysis import OperatingPoint
     from reglab.model.physics import Physics
-    from reglab.model.scenario import Episode
-    from reglab.simulation.trajectory import Trajectory
+    from reglab.model.spec import Metric
 
-__all__ = ["DerivedSignals", "Lab", "Variations", "compiler_message"]
+__all__ = ["Lab", "SharedPieces", "Variations", "compiler_message"]
 
 P = TypeVar("P", bound=Parameters)
 
-#: Computes rows ``start:stop`` of a run's derived signals (shape ``(stop - start, n_derived)``); made per run.
-DerivedSignals = Callable[["Trajectory", int, int], np.ndarray]
-
-#: The trajectory groups whose columns a lab knows before anything runs (``signal`` is the controller's).
-LAB_GROUPS = ("state", "estimate", "reference", "input", "output", "derived")
-
-
-def compiler_message(exc: Exception) -> str:
-    """MuJoCo's parser or compiler error as one line.
-
-    A plugin's own warning (its first line naming the plugin, e.g.
-    ``reglab.fourtank: config key 'A1' = -1 is out of range...``) says more than the engine's
-    "plugin->init failed", so it is preferred; MuJoCo also repeats it truncated, which is dropped.
-    """
-    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-    for line in lines:
-        if line.startswith("reglab."):
-            return line
-    return " ".join(lines) or type(exc).__name__
-
 
 @dataclass(frozen=True)
-class Variations:
-    """The spread a lab's controllers are graded under.
+class SharedPieces:
+    """What a lab may take from another one made before it: its plant model and its scenarios.
 
-    Attributes
-    ----------
-    parameters : mapping
-        Plant parameter -> relative half-width of its band (0.1: within +-10 % of the nominal value).
-    initial_state : mapping
-        State -> absolute half-width of its band around the scenario's initial value (the state's unit).
-    why : str
-        Why a band is narrower than +-10 %, when one is.
+    A sweep's set-up (:class:`reglab.simulation.run.SetupCache`) hands them to members whose parameters
+    agree in what the pieces read (:meth:`Lab.plant_key`, :meth:`Lab.scenarios_key`).
     """
 
-    parameters: Mapping[str, float] = field(default_factory=dict)
-    initial_state: Mapping[str, float] = field(default_factory=dict)
-    why: str = ""
+    plant: PlantModel[Any] | None = None
+    scenarios: Mapping[str, Scenario] | None = None
 
 
-class Lab(ABC, Generic[P]):
-    """Base class of every lab.
-
-    A subclass sets the class attributes below and implements :meth:`make_scenarios`,
-    :meth:`default_controller` and :meth:`metrics`; usually also :meth:`edit_model` (the parameters
-    written into the MJCF) and the ``make_*`` methods of its ports.  Construct it with a parameter set
-    name and optional overrides::
+class Lab(Generic[P]):
+    """Base class of every lab (see the module docstring).  Construct it with a parameter set name and
+    optional overrides::
 
         lab = PendulumLab("physical", {"m": 2.0})
 
@@ -101,47 +70,35 @@ class Lab(ABC, Generic[P]):
     ----------
     params : Parameters
         The resolved parameters (the set, then the overrides), typed: ``lab.params.m``.
-    model : mujoco.MjModel or None
-        The compiled model for these parameters (None for an LTI lab).
-    states, inputs, outputs, references, derived : Ports
-        The lab's ports, addressed by position or name (``lab.outputs.index("theta")``).
+    plant : PlantModel
+        The plant model: ``lab.plant.model`` (the compiled ``MjModel``), ``lab.plant.states``, ...
+    task : Task
+        The task: its metrics, default controller, variations.
+    presentation : Presentation
     scenarios : dict[str, Scenario]
-    operating_points : dict[str, OperatingPoint]
+        This lab's own mapping (a script may add a scenario to it).
     """
 
     name: ClassVar[str]
     title: ClassVar[str]
-    mjcf: ClassVar[str | None] = None
     #: The parameters' declaration.
     parameter_type: ClassVar[type[Parameters]] = NoParameters
     #: Named parameter sets: each names only what differs from the declaration's defaults.
     parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"default": {}}
     default_parameter_set: ClassVar[str] = "default"
-    default_scenario: ClassVar[str]
-    #: Every metric :meth:`metrics` computes (see :meth:`metric_definitions`).
-    defined_metrics: ClassVar[tuple[Metric, ...]] = ()
-    #: What each operating point (keyframe) is.
-    operating_point_descriptions: ClassVar[Mapping[str, str]] = {}
-    #: The spread ``reglab check`` grades controllers under (plant parameters, initial states).
-    variations: ClassVar[Variations] = Variations()
-    #: The dm_control Physics subclass naming this lab's quantities (``reglab.model.physics.Physics`` when None).
-    physics_class: ClassVar[type[Physics] | None] = None
-    #: How the lab page's picture looks at the model: azimuth and elevation in degrees, and a factor on
-    #: MuJoCo's default camera distance.
-    picture_view: ClassVar[tuple[float, float, float]] = (90.0, -15.0, 1.0)
+    #: The three pieces.
+    plant_type: ClassVar[type[PlantModel[Any]]]
+    task_type: ClassVar[type[Task[Any]]]
+    presentation_type: ClassVar[type[Presentation]] = Presentation
     #: Largest duration a scenario may be run for, in s (longer is refused as absurd).
     max_duration: ClassVar[float] = 1e5
     #: Largest number of control samples one run may take (memory guard).
     max_samples: ClassVar[int] = 20_000_000
 
     params: P
-    model: mujoco.MjModel | None
-    states: Ports[StatePort]
-    inputs: Ports[InputPort]
-    outputs: Ports[OutputPort]
-    references: Ports[ReferencePort]
-    derived: Ports[Port]
-    operating_points: dict[str, OperatingPoint]
+    plant: PlantModel[P]
+    task: Task[P]
+    presentation: Presentation
     scenarios: dict[str, Scenario]
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
@@ -156,291 +113,129 @@ class Lab(ABC, Generic[P]):
             if cls.default_parameter_set not in cls.parameter_sets:
                 raise TypeError(f"{cls.__name__}: default_parameter_set {cls.default_parameter_set!r} is not a set")
 
-    def __init__(self, parameter_set: str | None = None, overrides: Mapping[str, Any] | None = None):
+    def __init__(
+        self,
+        parameter_set: str | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        *,
+        shared: SharedPieces | None = None,
+    ):
+        self.parameter_set, self.params = self.resolve(parameter_set, overrides)  # type: ignore[assignment]
+        shared = shared or SharedPieces()
+        self.plant = shared.plant if shared.plant is not None else self.plant_type(self.params, self.name)
+        self.task = self.task_type(self.params, self.plant)
+        #: The scenarios as the task made them (shared between labs whose scenario parameters are equal).
+        self.scenarios_made = shared.scenarios if shared.scenarios is not None else self.make_scenarios()
+        # Each lab its own mapping (a script may add a scenario to one lab); the scenarios are frozen.
+        self.scenarios = dict(self.scenarios_made)
+        self.presentation = self.presentation_type(self)
+        if shared.scenarios is None:
+            self._check_definition()
+
+    @classmethod
+    def resolve(cls, parameter_set: str | None, overrides: Mapping[str, Any] | None) -> tuple[str, Parameters]:
+        """The parameter set's name and the parameters it and ``overrides`` make (each value checked)."""
         # An empty name is a mistake to report, not a request for the default.
-        self.parameter_set = self.default_parameter_set if parameter_set is None else parameter_set
-        if self.parameter_set not in self.parameter_sets:
+        name = cls.default_parameter_set if parameter_set is None else parameter_set
+        if name not in cls.parameter_sets:
             raise ReglabError(
-                f"unknown parameter set {self.parameter_set!r} for lab {self.name}; "
-                f"use one of {', '.join(self.parameter_sets)}"
+                f"unknown parameter set {name!r} for lab {cls.name}; use one of {', '.join(cls.parameter_sets)}"
             )
-        self.params = cast(
-            P,
-            self.parameter_type.resolve(self.parameter_sets[self.parameter_set], overrides or {}, owner=self.name),
-        )
-        from reglab.simulation.memo import made_once
+        return name, cls.parameter_type.resolve(cls.parameter_sets[name], overrides or {}, owner=cls.name)
 
-        # In a sweep, members that differ only in parameters the definition does not read (a gain the
-        # controller's design reads later) share one definition, made and checked once.
-        self.__dict__.update(made_once(self, ("definition", self.parameter_set), self._define))
-        # Each lab its own mappings (a script may add a scenario to one lab); their values are frozen.
-        self.scenarios, self.operating_points = dict(self.scenarios), dict(self.operating_points)
+    # ----------------------------------------------------------------- pieces
+    def make_scenarios(self) -> Mapping[str, Scenario]:
+        """The task's scenarios, made from the parameters they may read (plant, numerics, scenario, also_reads)."""
+        view = PlantParameters(self.params, self.name, "the task's scenarios", TASK_GROUPS, self.task_type.also_reads)
+        return dict(self.task_type(view, self.plant).make_scenarios())
 
-    #: What :meth:`_define` makes: members of a sweep with equal definitions share these.
-    _DEFINITION = ("model", "states", "inputs", "outputs", "references", "derived", "operating_points", "scenarios")
+    @classmethod
+    def plant_key_of(cls, resolved: tuple[str, Parameters]) -> tuple[Any, ...]:
+        """Equal for labs whose plant models are equal: the values of what a plant model reads."""
+        _, params = resolved
+        view = PlantParameters(params, cls.name, "the plant model", PLANT_GROUPS, cls.plant_type.also_reads)
+        return ("plant model", cls, view.key())
 
-    def _define(self) -> dict[str, Any]:
-        self.model = self.build_model()
-        self.states = Ports("state", self.make_states())
-        self.inputs = Ports("input", self._complete_inputs(self.make_inputs()))
-        self.outputs = Ports("output", self.make_outputs())
-        self.references = Ports("reference", self.make_references())
-        self.derived = Ports("derived signal", self.derived_signals())
-        self.operating_points = dict(self.make_operating_points())
-        self.scenarios = dict(self.make_scenarios())
-        self._check_definition()
-        return {name: self.__dict__[name] for name in self._DEFINITION}
+    @classmethod
+    def scenarios_key_of(cls, resolved: tuple[str, Parameters]) -> tuple[Any, ...]:
+        """Equal for labs whose scenarios are equal: the values of what the scenarios read."""
+        _, params = resolved
+        view = PlantParameters(params, cls.name, "the task's scenarios", TASK_GROUPS, cls.task_type.also_reads)
+        return ("scenarios", cls, cls.plant_key_of(resolved), view.key())
 
-    # --------------------------------------------------------------- the model
+    # ---------------------------------------------------------- the plant's
     @property
-    def plugins(self) -> bool:
-        """Whether the model names reglab's C plugins (they are loaded before compiling)."""
-        return False
-
-    def build_model(self) -> mujoco.MjModel | None:
-        """Compile the lab's MJCF with the parameters applied by :meth:`edit_model`."""
-        mjcf = self.mjcf
-        if mjcf is None:
-            raise RuntimeError(f"lab {self.name} names no MJCF file")
-        if self.plugins:
-            from reglab.model.plugins import load_plugins
-
-            load_plugins()
-        from reglab.simulation.memo import made_once
-
-        # In a sweep, a model is compiled once per distinct value of the parameters edit_model reads.
-        return made_once(self, ("model", mjcf), lambda: self._compile(mjcf))
-
-    def _compile(self, mjcf: str) -> mujoco.MjModel:
-        from reglab.model.assets import mjcf_path
-
-        path = mjcf_path(mjcf)
-
-        def refuse(exc: Exception) -> ReglabError:
-            return ReglabError(f"the MJCF of lab {self.name} ({path.name}) does not compile: {compiler_message(exc)}")
-
-        try:
-            spec = mujoco.MjSpec.from_file(str(path))
-        except ValueError as exc:  # MuJoCo's parser message
-            raise refuse(exc) from None
-        self.edit_model(spec)
-        try:
-            return spec.compile()
-        except ValueError as exc:  # MuJoCo's compiler message
-            raise refuse(exc) from None
-
-    def edit_model(self, spec: mujoco.MjSpec) -> None:
-        """Write ``self.params`` into the model specification before it is compiled."""
+    def model(self) -> mujoco.MjModel | None:
+        """The compiled model (None for a python-control plant)."""
+        return self.plant.model
 
     def mujoco_model(self) -> mujoco.MjModel:
-        """The compiled model; a ReglabError for a lab without one."""
-        if self.model is None:
-            raise ReglabError(f"lab {self.name} has no MuJoCo model")
-        return self.model
+        return self.plant.mujoco_model()
 
-    def physics(self) -> Physics:
-        """A dm_control ``Physics`` of this lab's model, for named access (``physics.named.data.qpos``)."""
-        from reglab.model.physics import make_physics
+    @property
+    def states(self) -> Ports[StatePort]:
+        return self.plant.states
 
-        return make_physics(self.mujoco_model(), self.physics_class)
+    @property
+    def inputs(self) -> Ports[InputPort]:
+        return self.plant.inputs
 
-    # ------------------------------------------------------------------ ports
-    def make_states(self) -> Sequence[StatePort]:
-        """One port per entry of ``[qpos, qvel, act]``; by default named after the joints."""
-        m = self.mujoco_model()
-        names = [m.joint(m.dof_jntid[i]).name for i in range(m.nv)]
-        return (
-            [StatePort(n, "") for n in names]
-            + [StatePort(f"{n}_dot", "") for n in names]
-            + [StatePort(f"act{i}", "") for i in range(m.na)]
-        )
+    @property
+    def outputs(self) -> Ports[OutputPort]:
+        return self.plant.outputs
 
-    def make_inputs(self) -> Sequence[InputPort]:
-        """One port per actuator (its range is filled in from the model's ``ctrlrange``)."""
-        m = self.mujoco_model()
-        return [InputPort(m.actuator(i).name, "") for i in range(m.nu)]
+    @property
+    def references(self) -> Ports[ReferencePort]:
+        return self.plant.references
 
-    def make_outputs(self) -> Sequence[OutputPort]:
-        return []
+    @property
+    def derived(self) -> Ports[Port]:
+        return self.plant.derived
 
-    def make_references(self) -> Sequence[ReferencePort]:
-        return []
+    @property
+    def operating_points(self) -> dict[str, OperatingPoint]:
+        return self.plant.operating_points
 
-    def derived_signals(self) -> Sequence[Port]:
-        """Quantities computed from the true state after each block of samples (energies, violations...).
+    def operating_point(self, name: str | None) -> OperatingPoint:
+        return self.plant.operating_point(name)
 
-        They become the trajectory's ``derived`` columns and are recorded like every other signal;
-        :meth:`derived_computation` computes them.
+    def linearize(self, at: str | None = None, dt: float | None = None) -> control.StateSpace:
+        """The plant linearized at operating point ``at``: continuous, or discrete with sample time ``dt`` (s).
+
+        States are the lab's states (MuJoCo's tangent coordinates when the model has quaternions),
+        inputs its inputs, outputs its measured outputs (noise-free, and unwrapped).
         """
-        return ()
-
-    def actuator_names(self) -> list[str]:
-        """The MuJoCo actuator behind each input (an input port's ``actuator``, or its own name)."""
-        return [p.actuator or p.name for p in self.inputs]
-
-    def _complete_inputs(self, ports: Iterable[InputPort]) -> list[InputPort]:
-        """The input ports with the actuators' ranges (``ctrlrange``; unlimited where the model says so)."""
-        ports = list(ports)
-        m = self.model
-        if m is None:
-            return ports
-        out = []
-        for port in ports:
-            actuator = port.actuator or port.name
-            aid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator)
-            if aid < 0:
-                known = ", ".join(m.actuator(i).name for i in range(m.nu))
-                raise RuntimeError(
-                    f"lab {self.name}: input {port.name} names no actuator {actuator!r}; there are {known}"
-                )
-            if m.actuator_ctrllimited[aid]:
-                low, high = (float(v) for v in m.actuator_ctrlrange[aid])
-                port = dataclasses.replace(port, low=low, high=high)
-            out.append(port)
-        return out
+        return self.plant.linearize(at, dt)
 
     @property
     def input_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper input bounds (the actuators' ranges; +-inf where unlimited)."""
-        return np.array([p.low for p in self.inputs]), np.array([p.high for p in self.inputs])
+        return self.plant.input_limits
 
-    @property
-    def input_offsets(self) -> np.ndarray | None:
-        """What the runner adds to a controller's inputs (deviation inputs' operating values); None if all absolute."""
-        if all(p.reference == "absolute" for p in self.inputs):
-            return None
-        return np.array([p.operating_value if p.reference == "deviation" else 0.0 for p in self.inputs])
+    def physics(self) -> Physics:
+        """A dm_control ``Physics`` of the lab's model, for named access (``physics.named.data.qpos``)."""
+        physics = getattr(self.plant, "physics", None)
+        if physics is None:
+            raise ReglabError(f"lab {self.name} is a python-control LTI model: it has no MuJoCo physics")
+        return physics()
 
     @property
     def control_period(self) -> float:
         """The default controller's sample time in s (parameter ``control_period`` when the lab has one)."""
         period = getattr(self.params, "control_period", None)
-        return float(period) if period is not None else float(self.mujoco_model().opt.timestep)
+        if period is not None:
+            return float(period)
+        if self.plant.model is None:
+            raise RuntimeError(f"lab {self.name} needs a control_period parameter")
+        return float(self.plant.model.opt.timestep)
 
-    def columns(self) -> dict[str, str]:
-        """Every trajectory column a run of this lab has whatever its controller, with its unit.
+    # ----------------------------------------------------------- the task's
+    @property
+    def default_scenario(self) -> str:
+        return self.task.default_scenario
 
-        The controller may add ``signal.*`` columns of its own (see :mod:`reglab.controllers.base`).
-        """
-        out = {"time": "s"}
-        for group, ports in (
-            ("state", self.states),
-            ("estimate", self.states),
-            ("reference", self.references),
-            ("input", self.inputs),
-            ("output", self.outputs),
-            ("derived", self.derived),
-        ):
-            for port in ports:
-                out[f"{group}.{port.name}"] = port.unit
-        return out
-
-    # --------------------------------------------------------------- the plant
-    def input_order(self) -> np.ndarray | None:
-        """Each input's actuator index in ``ctrl`` (None when the inputs are the actuators in order)."""
-        m = self.mujoco_model()
-        index = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in self.actuator_names()])
-        return None if np.array_equal(index, np.arange(m.nu)) else index
-
-    def plant_timestep(self) -> float:
-        """The physics time step in s."""
-        return float(self.mujoco_model().opt.timestep)
-
-    def output_map(self) -> OutputMap:
-        """How the measured outputs are read from ``sensordata`` and the state."""
-        sensor_rows = [j for j, o in enumerate(self.outputs) if o.sensor]
-        state_rows = [j for j, o in enumerate(self.outputs) if o.state]
-        index, _ = sensor_indices(self.mujoco_model(), [self.outputs[j].sensor for j in sensor_rows])
-        if index.size != len(sensor_rows):
-            raise RuntimeError(f"lab {self.name}: each sensor output must name one entry (use 'name[j]')")
-        state_index = [self.states.index(self.outputs[j].state) for j in state_rows]
-        wrap_rows = [j for j, o in enumerate(self.outputs) if o.wrap]
-
-        def ints(v: Sequence[int] | np.ndarray) -> np.ndarray:
-            return np.asarray(v, dtype=int)
-
-        return OutputMap(
-            len(self.outputs), ints(index), ints(sensor_rows), ints(state_index), ints(state_rows), ints(wrap_rows)
-        )
-
-    def measurement_noise(self, rng: np.random.Generator, n_samples: int) -> np.ndarray:
-        """Noise to add to the outputs at each sample: uniform in [-w/2, w/2] per output."""
-        widths = np.array([o.noise_width for o in self.outputs], dtype=float)
-        return (rng.random((n_samples, widths.size)) - 0.5) * widths
-
-    def derived_computation(self, episode: Episode) -> DerivedSignals | None:
-        """A function ``(trajectory, start, stop) -> rows`` for one run's derived signals (None: there are none).
-
-        It is made once per run and called once per block of rows, in order, after the block's states,
-        inputs, references and controller signals are final; it may keep state between blocks.
-        """
-        return None
-
-    # -------------------------------------------------------- operating points
-    def make_operating_points(self) -> Mapping[str, OperatingPoint]:
-        """The model's keyframes (each described in :attr:`operating_point_descriptions`)."""
-        m = self.mujoco_model()
-        if m.nkey == 0:
-            return {"default": OperatingPoint(name="default", description="the model's defaults at rest")}
-        points = {}
-        for k in range(m.nkey):
-            name = m.key(k).name
-            points[name] = OperatingPoint.from_keyframe(m, name, self.operating_point_descriptions.get(name, ""))
-        return points
-
-    def operating_point(self, name: str | None) -> OperatingPoint:
-        """The operating point ``name`` (the first one when None)."""
-        if name is None:
-            name = next(iter(self.operating_points))
-        if name not in self.operating_points:
-            raise ReglabError(
-                f"unknown operating point {name!r} for lab {self.name}; use one of {', '.join(self.operating_points)}"
-            )
-        return self.operating_points[name]
-
-    def point_state(self, point: OperatingPoint) -> np.ndarray:
-        """``[qpos, qvel, act]`` of an operating point, the model's defaults filled in."""
-        return self._point(point)[0].copy()
-
-    def point_input(self, point: OperatingPoint) -> np.ndarray:
-        """``ctrl`` of an operating point (in the lab's input order)."""
-        return self._point(point)[1].copy()
-
-    def _point(self, point: OperatingPoint) -> tuple[np.ndarray, np.ndarray]:
-        # An mjData costs more than the rest of a run's set-up on a small model; a sweep's members share
-        # their lab, so the state and input of each point are worked out once per lab.
-        cache = self.__dict__.setdefault("_point_cache", {})
-        found = cache.get(id(point))
-        if found is None or found[0] is not point:
-            m = self.mujoco_model()
-            index = self.input_order()
-            # In a sweep, members with other gains have labs of their own but one compiled model (see
-            # build_model): the point is then worked out once per model.  The entry holds the model, so
-            # its id is not reused while the entry lives.
-            from reglab.simulation.memo import active, value_key
-
-            store = active()
-            shared = None
-            if store is not None:
-                fields = (point.qpos, point.qvel, point.act, point.ctrl)
-                order = None if index is None else tuple(int(i) for i in index)
-                shared = ("operating point", id(m), value_key(fields), order)
-                kept = store.get(shared)
-                if kept is not None and kept[0] is m:
-                    found = cache[id(point)] = (point, kept[1], kept[2])
-                    return found[1], found[2]
-            data = mujoco.MjData(m)
-            point.apply(m, data)
-            ctrl = data.ctrl.copy() if index is None else data.ctrl[index].copy()
-            found = cache[id(point)] = (point, np.concatenate([data.qpos, data.qvel, data.act]), ctrl)
-            if store is not None and shared is not None:
-                store[shared] = (m, found[1], found[2])
-        return found[1], found[2]
-
-    # -------------------------------------------------------------- scenarios
-    @abstractmethod
-    def make_scenarios(self) -> Mapping[str, Scenario]:
-        """The lab's scenarios by name (made per instance: they may depend on the parameters)."""
+    @property
+    def variations(self) -> Variations:
+        return self.task.variations
 
     def scenario(self, name: str | None) -> Scenario:
         """The scenario ``name`` (the lab's default when None)."""
@@ -450,138 +245,44 @@ class Lab(ABC, Generic[P]):
             raise ReglabError(f"unknown scenario {name!r} for lab {self.name}; use one of {', '.join(self.scenarios)}")
         return self.scenarios[name]
 
-    def scenario_state(self, start: np.ndarray, scenario: Scenario) -> np.ndarray:
-        """A copy of ``start`` (one entry per state) with ``scenario.initial_state`` written in.
-
-        A state name the lab does not have is a ReglabError listing the ones it has.
-        """
-        state = np.array(start, dtype=float)
-        for key, value in scenario.initial_state.items():
-            if key not in self.states:
-                names = ", ".join(self.states.names)
-                raise ReglabError(f"unknown state {key!r} in scenario {scenario.name}; use one of {names}")
-            state[self.states.index(key)] = value
-        return state
-
     def initial_state(self, scenario: Scenario) -> np.ndarray:
-        """The state at the start of ``scenario``: the first operating point's, then its ``initial_state``."""
-        return self.scenario_state(self.point_state(self.operating_point(None)), scenario)
+        """The state at the start of ``scenario``."""
+        return self.task.initial_state(scenario)
 
     def initial_control(self, scenario: Scenario) -> np.ndarray:
-        """The input before the first sample: the first operating point's (it fills delay buffers)."""
-        return self.point_input(self.operating_point(None))
-
-    # ---------------------------------------------------------- linearization
-    def linearize(self, at: str | None = None, dt: float | None = None) -> control.StateSpace:
-        """The plant linearized at operating point ``at``: continuous, or discrete with sample time ``dt`` (s).
-
-        States are the lab's states (MuJoCo's tangent coordinates when the model has quaternions),
-        inputs its inputs, outputs its measured outputs (noise-free, and unwrapped).
-        """
-        from reglab.simulation.memo import active
-
-        store = active()
-        if store is None:
-            return self._linearize(at, dt)
-        # In a sweep, members sharing a definition (see __init__) share its linearizations; the entry
-        # holds what the linearization is made from, so their ids are not reused while it lives.
-        made_from = (self.model, self.states, self.inputs, self.outputs, self.operating_point(at))
-        key = ("lab linearization", type(self), tuple(map(id, made_from)), repr(dt))
-        kept = store.get(key)
-        if kept is None or any(a is not b for a, b in zip(kept[0], made_from, strict=True)):
-            kept = store[key] = (made_from, self._linearize(at, dt))
-        return copy.deepcopy(kept[1])
-
-    def _linearize(self, at: str | None, dt: float | None) -> control.StateSpace:
-        m = self.mujoco_model()
-        point = self.operating_point(at)
-        sensor_outputs = [o for o in self.outputs if o.sensor]
-        if self.input_order() is not None:
-            raise ReglabError(f"lab {self.name}: linearize needs the inputs in the model's actuator order")
-        kwargs: dict[str, Any] = dict(
-            sensors=[o.sensor for o in sensor_outputs],
-            state_names=self.states.names if m.nq == m.nv else None,
-            input_names=self.inputs.names,
-            output_names=[o.name for o in sensor_outputs],
-        )
-        if dt is None:
-            plant = linearize(m, point, **kwargs)
-        else:
-            plant = linearize_discrete(m, point, dt=dt, **kwargs)
-        if len(sensor_outputs) == len(self.outputs):
-            return plant
-        # Outputs that read a state directly: exact unit rows of C (in tangent coordinates).
-        C = np.zeros((len(self.outputs), plant.nstates))
-        D = np.zeros((len(self.outputs), plant.ninputs))
-        rows = iter(range(len(sensor_outputs)))
-        for j, o in enumerate(self.outputs):
-            if o.sensor:
-                k = next(rows)
-                C[j], D[j] = plant.C[k], plant.D[k]
-            else:
-                index = self.states.index(o.state)
-                if index < m.nq and m.nq != m.nv:
-                    raise ReglabError(f"output {o.name} reads a position of a model with quaternions; use a sensor")
-                C[j, index if index < m.nq else index - m.nq + m.nv] = 1.0
-        return control.ss(
-            plant.A,
-            plant.B,
-            C,
-            D,
-            plant.dt,
-            states=list(plant.state_labels),
-            inputs=list(plant.input_labels),
-            outputs=self.outputs.names,
-        )
-
-    # ---------------------------------------------------------------- control
-    @abstractmethod
-    def default_controller(self, scenario: Scenario) -> Any:
-        """The controller ``reglab run`` uses when none is given."""
+        """The input before the first sample of ``scenario`` (it also fills delay buffers)."""
+        return self.task.initial_control(scenario)
 
     def metric_definitions(self) -> tuple[Metric, ...]:
-        """Every metric :meth:`metrics` computes: :attr:`defined_metrics` (a lab whose units depend on its
-        parameters overrides this)."""
-        return self.defined_metrics
+        return self.task.metric_definitions()
 
-    @abstractmethod
-    def metrics(self, trajectory: Trajectory, scenario: Scenario) -> dict[str, float]:
-        """The metrics of :meth:`metric_definitions` computed from a trajectory (NaN: not measurable)."""
+    # ----------------------------------------------------------- the record
+    def columns(self) -> dict[str, str]:
+        """Every trajectory column a run of this lab has whatever its controller, with its unit.
 
-    def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
-        """The running cost whose negation is the dm_env reward (zero unless the lab says otherwise)."""
-        return 0.0
-
-    # ------------------------------------------------------------- recordings
-    def lines(self, scenario: Scenario) -> Sequence[Line]:
-        """Lines the recording draws besides the spec's guides (an actuator's limit, a switching level)."""
-        return ()
-
-    def panels(self) -> list[tuple[str, list[str]]]:
-        """Time-series panels for the recording's blueprint: ``(title, [column, ...])``.
-
-        By default one panel per state with its estimate and the output and reference of the same
-        name, one panel per input; the recorder adds one for the controller's signals.
+        The controller may add ``signal.*`` columns of its own (see :mod:`reglab.controllers.base`).
         """
-        panels = []
-        for s in self.states:
-            cols = [f"state.{s.name}", f"estimate.{s.name}"]
-            cols += [f"output.{o.name}" for o in self.outputs if o.name == s.name]
-            cols += [f"reference.{r.name}" for r in self.references if r.name in (s.name, f"{s.name}_ref")]
-            panels.append((f"{s.name} [{s.unit}]" if s.unit else s.name, cols))
-        for u in self.inputs:
-            panels.append((f"{u.name} [{u.unit}]" if u.unit else u.name, [f"input.{u.name}"]))
-        return panels
+        out = {"time": "s"}
+        plant = self.plant
+        for group, ports in (
+            ("state", plant.states),
+            ("estimate", plant.states),
+            ("reference", plant.references),
+            ("input", plant.inputs),
+            ("output", plant.outputs),
+            ("derived", plant.derived),
+        ):
+            for port in ports:
+                out[f"{group}.{port.name}"] = port.unit
+        return out
 
-    def record_block(self, rec: Any, trajectory: Trajectory, start: int, stop: int) -> None:
-        """Log lab-specific entities for rows ``start:stop`` to the rerun stream ``rec`` (column-wise)."""
+    def signal_columns(self, scenario: Scenario) -> list[tuple[str, str]]:
+        """``(what, column)`` of every ``signal.*`` column the scenario's spec, lines and panels name.
 
-    def record_final(self, rec: Any, trajectory: Trajectory, scenario: Scenario) -> None:
-        """Log lab-specific entities once at the end of a recorded run (targets, paths, frequency responses)."""
-
-    def extra_views(self) -> list[Any]:
-        """Additional rerun blueprint views for what :meth:`record_final` logs (rerun.blueprint views)."""
-        return []
+        Those are the lab's own controller's signals, checked when it connects
+        (:mod:`reglab.simulation.connection`).
+        """
+        return [(what, c) for what, c in self._named_columns(scenario) if c.startswith("signal.")]
 
     # ------------------------------------------------------------- definition
     def _check_definition(self) -> None:
@@ -589,16 +290,6 @@ class Lab(ABC, Generic[P]):
         where = f"lab {self.name}"
         if self.default_scenario not in self.scenarios:
             raise RuntimeError(f"{where}: default scenario {self.default_scenario!r} is not defined")
-        m = self.model
-        if m is not None:
-            if len(self.states) != m.nq + m.nv + m.na:
-                raise RuntimeError(f"{where}: {len(self.states)} states for nq + nv + na = {m.nq + m.nv + m.na}")
-            if len(self.inputs) != m.nu:
-                raise RuntimeError(f"{where}: {len(self.inputs)} inputs for nu = {m.nu}")
-            self.output_map()  # every output's sensor or state exists
-        for name, point in self.operating_points.items():
-            if not point.description:
-                raise RuntimeError(f"{where}: operating point {name!r} has no description")
         known = self.columns()
         for scenario in self.scenarios.values():
             self._check_scenario(scenario, known)
@@ -606,27 +297,32 @@ class Lab(ABC, Generic[P]):
 
     def _check_variations(self, where: str) -> None:
         declared = self.parameter_type.declaration()
-        for name, band in self.variations.parameters.items():
+        variations = self.variations
+        for name, band in variations.parameters.items():
             if name not in declared or declared[name].group != "plant":
                 raise RuntimeError(f"{where}: variations name {name!r}, which is not a plant parameter")
             if not 0 < band < 1:
                 raise RuntimeError(f"{where}: the variation band of {name} must be in (0, 1); got {band}")
-            if band < 0.1 and not self.variations.why:
+            if band < 0.1 and not variations.why:
                 raise RuntimeError(
                     f"{where}: the band of {name} is narrower than +-10 % and variations.why says not why"
                 )
-        for name in self.variations.initial_state:
+        for name in variations.initial_state:
             if name not in self.states:
                 raise RuntimeError(f"{where}: variations name state {name!r}, which the lab does not have")
 
     def _check_scenario(self, scenario: Scenario, known: Mapping[str, str]) -> None:
         where = f"lab {self.name}, scenario {scenario.name}"
-        definitions = {m.name for m in scenario.metric_definitions(self)}
+        definitions = scenario.metric_definitions(self)
+        for m in definitions:
+            if m.compute is None:
+                raise RuntimeError(f"{where}: metric {m.name} has no computation")
+        names = {m.name for m in definitions}
         for requirement in scenario.spec:
-            if requirement.metric not in definitions:
+            if requirement.metric not in names:
                 raise RuntimeError(
                     f"{where}: the spec names metric {requirement.metric!r}, which is not computed; "
-                    f"the metrics are {', '.join(sorted(definitions)) or 'none'}"
+                    f"the metrics are {', '.join(sorted(names)) or 'none'}"
                 )
         for what, column in self._named_columns(scenario):
             if column not in known and not column.startswith("signal."):
@@ -638,14 +334,7 @@ class Lab(ABC, Generic[P]):
                 f"{where}: the reference has {len(scenario.reference.initial)} values for "
                 f"{len(self.references)} reference ports"
             )
-        self.scenario_state(np.zeros(len(self.states)), scenario)
-
-    def signal_columns(self, scenario: Scenario) -> list[tuple[str, str]]:
-        """``(what, column)`` of every ``signal.*`` column the scenario's spec, lines and panels name.
-
-        Those are the lab's own controller's signals, checked when it connects (:mod:`reglab.simulation.connection`).
-        """
-        return [(what, c) for what, c in self._named_columns(scenario) if c.startswith("signal.")]
+        self.task.scenario_state(np.zeros(len(self.states)), scenario)
 
     def _named_columns(self, scenario: Scenario) -> list[tuple[str, str]]:
         """``(what names it, column)`` for every column the scenario's requirements, lines and panels name."""

@@ -45,6 +45,7 @@ import numpy as np
 from reglab.controllers.open_loop import LinearPrediction
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
+from reglab.model.plant import PlantModel
 from reglab.model.scenario import Episode, Reference, Scenario
 from reglab.model.spec import Line, Metric, Requirement, Spec
 from reglab.validation import number
@@ -91,7 +92,7 @@ class ComparisonScenario(Scenario):
         return LinearPrediction(
             lab.linearize(self.operating_point),
             x0,
-            lab.point_input(point),
+            lab.plant.point_input(point),
             lab.initial_state(self) - x0,
             lab.control_period,
             state_names=lab.states.names,
@@ -106,11 +107,20 @@ class ComparisonScenario(Scenario):
                 "",
                 f"max |x - x_lin| / max |x_lin - x0| over {', '.join(self.compared)} at amplitude "
                 f"{self.amplitude:g}{unit}",
+                _together,
             ),
             Metric(
-                "small_amplitude_error", "", f"the same at the sweep's smallest amplitude, {self.amplitudes[0]:g}{unit}"
+                "small_amplitude_error",
+                "",
+                f"the same at the sweep's smallest amplitude, {self.amplitudes[0]:g}{unit}",
+                _together,
             ),
-            Metric("amplitude_limit", self.unit, f"largest amplitude with linearization error <= {self.tolerance:g}"),
+            Metric(
+                "amplitude_limit",
+                self.unit,
+                f"largest amplitude with linearization error <= {self.tolerance:g}",
+                _together,
+            ),
         )
 
     def metrics(self, lab: Lab, trajectory: Trajectory, episode: Episode) -> dict[str, float]:
@@ -136,7 +146,7 @@ class ComparisonScenario(Scenario):
     def panels(self, lab: Lab) -> list[tuple[str, list[str]]]:
         """The lab's panels with ``signal.linear_x`` beside each ``state.x`` (and not its controller's signals)."""
         out = []
-        for title, columns in lab.panels():
+        for title, columns in lab.presentation.panels():
             kept = [c for c in columns if not c.startswith("signal.")]
             extra = [f"signal.linear_{c.partition('.')[2]}" for c in columns if c.startswith("state.")]
             out.append((title, kept + extra))
@@ -161,8 +171,18 @@ class ComparisonScenario(Scenario):
         rec.log("/comparison", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
 
 
+def _together(trajectory: Trajectory, scenario: Scenario) -> float:
+    """The comparison's metrics come from one sweep of amplitudes, computed with each other by
+    :meth:`ComparisonScenario.metrics`."""
+    raise NotImplementedError("a linear-vs-nonlinear scenario computes its metrics together: scenario.metrics(...)")
+
+
+def _plant(lab: Lab | PlantModel) -> PlantModel:
+    return lab.plant if isinstance(lab, Lab) else lab
+
+
 def comparison_scenario(
-    lab: Lab,
+    lab: Lab | PlantModel,
     *,
     operating_point: str,
     direction: Mapping[str, float],
@@ -179,12 +199,14 @@ def comparison_scenario(
 
     ``horizon`` is the duration of every run (s); the spec asks the scenario's amplitude to lie within
     the limit and the smallest amplitude's error to be below a tenth of the tolerance.  The other
-    arguments are the :class:`ComparisonScenario` attributes.
+    arguments are the :class:`ComparisonScenario` attributes.  ``lab`` is the lab's plant model (a task
+    makes its scenarios from it) or the lab.
     """
+    lab = _plant(lab)
     point = lab.operating_point(operating_point)
     for key in list(direction) + list(compared):
         if key not in lab.states:
-            raise ReglabError(f"unknown state {key!r} for lab {lab.name}; use one of {', '.join(lab.states.names)}")
+            raise ReglabError(f"unknown state {key!r} for lab {lab.lab_name}; use one of {', '.join(lab.states.names)}")
     amplitudes = tuple(float(a) for a in amplitudes)
     if not amplitudes or any(a <= 0 for a in amplitudes) or any(b <= a for a, b in itertools.pairwise(amplitudes)):
         raise ReglabError("amplitudes must be positive and strictly increasing")
@@ -220,17 +242,18 @@ def comparison_scenario(
     )
 
 
-def _point_state(lab: Lab, point: Any) -> np.ndarray:
+def _point_state(lab: Lab | PlantModel, point: Any) -> np.ndarray:
     """``[qpos, qvel, act]`` of an operating point of a lab whose positions and velocities map one to one."""
-    m = lab.model
+    plant = _plant(lab)
+    m = plant.model
     if m is None:
-        raise ReglabError(f"lab {lab.name} has no MuJoCo model to compare its linearization with")
+        raise ReglabError(f"lab {plant.lab_name} has no MuJoCo model to compare its linearization with")
     if m.nq != m.nv:
         raise ReglabError(
-            f"lab {lab.name} has nq = {m.nq} != nv = {m.nv} (ball or free joints): "
+            f"lab {plant.lab_name} has nq = {m.nq} != nv = {m.nv} (ball or free joints): "
             "compare in tangent coordinates instead"
         )
-    return lab.point_state(point)
+    return plant.point_state(point)
 
 
 def _one_sample_map(lab: Lab, scenario: ComparisonScenario) -> np.ndarray:
@@ -267,7 +290,7 @@ def _nonlinear_responses(lab: Lab, scenario: ComparisonScenario, amplitudes: Seq
     from reglab.simulation.run import RunSetup
 
     point = lab.operating_point(scenario.operating_point)
-    x0, u0 = _point_state(lab, point), lab.point_input(point)
+    x0, u0 = _point_state(lab, point), lab.plant.point_input(point)
     d = np.array([scenario.direction.get(n, 0.0) for n in lab.states.names])
     setups = []
     for amplitude in amplitudes:

@@ -5,7 +5,7 @@ reference, is one): there is no mechanism to simulate, only
 
     dx/dt = A x + B u,    y = C x
 
-An :class:`LtiLab` is a :class:`reglab.Lab` whose ``model`` is None and whose plant is such a
+An :class:`LtiPlantModel` is a lab's plant model whose ``model`` is None and whose plant is such a
 ``control.StateSpace``.  Everything else is the same as for a MuJoCo lab: the same runner
 (:func:`reglab.run`) steps it, the same recorder writes it (time series only: there is no 3D scene),
 the same command line runs it (``reglab run``, ``reglab linearize``, ``--json``), and
@@ -23,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from abc import abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
@@ -33,13 +33,13 @@ import numpy as np
 
 from reglab.analysis import OperatingPoint
 from reglab.errors import ReglabError
-from reglab.model.lab import Lab
 from reglab.model.parameters import Parameters
+from reglab.model.plant import PlantModel
 from reglab.model.ports import InputPort, OutputPort, StatePort
 from reglab.simulation.plants import OutputMap
 from reglab.validation import sample_time
 
-__all__ = ["LtiLab", "LtiOperatingPoint"]
+__all__ = ["LtiOperatingPoint", "LtiPlantModel"]
 
 P = TypeVar("P", bound=Parameters)
 
@@ -58,18 +58,15 @@ class LtiOperatingPoint(OperatingPoint):
         return {"name": self.name, "state": list(self.state), "input": list(self.input)}
 
 
-class LtiLab(Lab[P]):
-    """Base class of labs whose plant is a continuous ``control.StateSpace`` (``model`` is None).
+class LtiPlantModel(PlantModel[P]):
+    """A plant that is a continuous ``control.StateSpace`` (``model`` is None).
 
-    A subclass implements :meth:`make_system` (the plant, with named states, inputs and outputs)
-    besides the usual :meth:`make_scenarios`, :meth:`default_controller` and :meth:`metrics`, and
-    declares its ports (or takes the system's labels without units).  It needs a
-    ``control_period`` parameter (the default controller's sample time, s); an ``input_limit``
-    parameter, when present, bounds every input to ``+-input_limit``; a ``noise_width`` parameter,
-    when present, is the uniform measurement noise on every output.
+    A subclass implements :meth:`make_system` (the plant, with named states, inputs and outputs) and
+    declares its ports (or takes the system's labels without units; a state port is the system's state of
+    its name).  An ``input_limit`` parameter, when present, bounds every input to ``+-input_limit``; a
+    ``noise_width`` parameter, when present, is the uniform measurement noise on every output.
     """
 
-    mjcf = None
     #: Physics step in s: a controller's sample time must be a whole multiple of it.  The plant is stepped
     #: exactly over a whole hold, so this sets no accuracy, only the grid of admissible sample times.
     timestep: ClassVar[float] = 1e-5
@@ -82,23 +79,18 @@ class LtiLab(Lab[P]):
     def make_system(self) -> control.StateSpace:
         """The plant: continuous, strictly proper, with state, input and output labels."""
 
-    # ------------------------------------------------------------------ model
     def build_model(self) -> None:
         system = self.make_system()
         if not isinstance(system, control.StateSpace) or system.isdtime():
-            raise RuntimeError(f"lab {self.name}: make_system must return a continuous control.StateSpace")
+            raise RuntimeError(f"lab {self.lab_name}: make_system must return a continuous control.StateSpace")
         if np.any(np.asarray(system.D) != 0):
             raise RuntimeError(
-                f"lab {self.name}: make_system must return a strictly proper plant (D = 0): its output is read "
+                f"lab {self.lab_name}: make_system must return a strictly proper plant (D = 0): its output is read "
                 "before the controller chooses the input of the same sample"
             )
         self.system = system
         return None
 
-    def physics(self) -> Any:
-        raise ReglabError(f"lab {self.name} is a python-control LTI model: it has no MuJoCo physics")
-
-    # ------------------------------------------------------------------ ports
     def make_states(self) -> Sequence[StatePort]:
         limit = self.state_limit
         return [StatePort(n, "", low=-limit, high=limit) for n in self.system.state_labels]
@@ -111,7 +103,7 @@ class LtiLab(Lab[P]):
         width = float(getattr(self.params, "noise_width", 0.0))
         return [OutputPort(n, "", sensor=n, noise_width=width) for n in self.system.output_labels]
 
-    def _complete_inputs(self, ports: Sequence[InputPort]) -> list[InputPort]:  # type: ignore[override]
+    def _complete_inputs(self, ports: Iterable[InputPort]) -> list[InputPort]:
         limit = float(getattr(self.params, "input_limit", math.inf))
         return [dataclasses.replace(p, low=-limit, high=limit) for p in ports]
 
@@ -125,20 +117,11 @@ class LtiLab(Lab[P]):
             )
         }
 
-    def point_state(self, point: OperatingPoint) -> np.ndarray:
-        return np.array(getattr(point, "state", ()) or np.zeros(self.system.nstates), dtype=float)
+    def _point(self, point: OperatingPoint) -> tuple[np.ndarray, np.ndarray]:
+        state = np.array(getattr(point, "state", ()) or np.zeros(self.system.nstates), dtype=float)
+        control_ = np.array(getattr(point, "input", ()) or np.zeros(self.system.ninputs), dtype=float)
+        return state, control_
 
-    def point_input(self, point: OperatingPoint) -> np.ndarray:
-        return np.array(getattr(point, "input", ()) or np.zeros(self.system.ninputs), dtype=float)
-
-    @property
-    def control_period(self) -> float:
-        period = getattr(self.params, "control_period", None)
-        if period is None:
-            raise RuntimeError(f"lab {self.name} needs a control_period parameter")
-        return float(period)
-
-    # ------------------------------------------------------------------ plant
     def plant_timestep(self) -> float:
         return float(self.timestep)
 
@@ -148,14 +131,18 @@ class LtiLab(Lab[P]):
         empty = np.zeros(0, dtype=int)
         return OutputMap(len(self.outputs), rows, rows, empty, empty, empty)
 
-    def _check_definition(self) -> None:
-        if len(self.states) != self.system.nstates or len(self.inputs) != self.system.ninputs:
-            raise RuntimeError(f"lab {self.name}: its ports do not match its system's states and inputs")
+    def check(self) -> None:
+        super().check()
+        if self.states.names != list(self.system.state_labels) or len(self.inputs) != self.system.ninputs:
+            raise RuntimeError(
+                f"lab {self.lab_name}: its state ports must be its system's states, by name and in order "
+                f"({', '.join(self.system.state_labels)}), and its inputs its system's inputs"
+            )
         if len(self.outputs) != self.system.noutputs:
-            raise RuntimeError(f"lab {self.name}: {len(self.outputs)} outputs for a system with {self.system.noutputs}")
-        super()._check_definition()
+            raise RuntimeError(
+                f"lab {self.lab_name}: {len(self.outputs)} outputs for a system with {self.system.noutputs}"
+            )
 
-    # ---------------------------------------------------------- linearization
     def linearize(self, at: str | None = None, dt: float | None = None) -> control.StateSpace:
         """The plant itself (it is linear: its linearization at every operating point is the same model).
 

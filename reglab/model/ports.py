@@ -78,9 +78,35 @@ class Port:
 
 @dataclass(frozen=True)
 class StatePort(Port):
-    """An entry of the plant's state; outside ``[low, high]`` the run has diverged."""
+    """An entry of the plant's state; outside ``[low, high]`` the run has diverged.
 
+    A MuJoCo plant's state is ``[qpos, qvel, act]``; each port says which entry it is by name:
+    ``joint`` with ``quantity`` ``"position"`` or ``"velocity"`` (a hinge's or slide's), or ``actuator``
+    with ``entry`` (the actuator's activation, ``act``, entry 0 unless it has several).  The lab's state
+    ports must then come in the order of those entries: a reordered list is refused when the lab is made.
+    """
+
+    joint: str = ""
+    quantity: Literal["position", "velocity"] = "position"
+    actuator: str = ""
+    entry: int = 0
     kind: ClassVar[str] = "state"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.joint and self.actuator:
+            raise ValueError(f"state {self.name}: give a joint or an actuator, not both")
+        if self.quantity not in ("position", "velocity"):
+            raise ValueError(f"state {self.name}: quantity must be 'position' or 'velocity'")
+
+    @property
+    def element(self) -> str:
+        """What the port names in the model, in words: ``joint hinge's velocity``, ``actuator motor's act[0]``."""
+        if self.joint:
+            return f"joint {self.joint}'s {self.quantity}"
+        if self.actuator:
+            return f"actuator {self.actuator}'s act[{self.entry}]"
+        return "nothing"
 
 
 @dataclass(frozen=True)

@@ -43,13 +43,18 @@ def load_lab(name: str, parameter_set: str | None = None, overrides: Mapping[str
     return lab_class(name)(parameter_set, overrides)
 
 
-def as_lab(lab: str | Lab[Any], parameter_set: str | None, overrides: Mapping[str, Any] | None) -> Lab[Any]:
-    """``lab`` itself when it is an instance (then without a set or overrides), else :func:`load_lab` of it."""
+def check_overrides(overrides: Any) -> None:
+    """A ReglabError unless ``overrides`` is None or a mapping of parameter names to values."""
     if overrides is not None and not isinstance(overrides, Mapping):
         raise ReglabError(
             "overrides must be a mapping of parameter names to values, e.g. {'m': 2.0}; "
             f"got {type(overrides).__name__}"
         )
+
+
+def as_lab(lab: str | Lab[Any], parameter_set: str | None, overrides: Mapping[str, Any] | None) -> Lab[Any]:
+    """``lab`` itself when it is an instance (then without a set or overrides), else :func:`load_lab` of it."""
+    check_overrides(overrides)
     if isinstance(lab, Lab):
         if parameter_set is not None or overrides:
             raise ReglabError("pass params and overrides when the lab is given by name, not with a Lab instance")

@@ -100,28 +100,28 @@ class Scenario:
     # -------------------------------------------------------------- behaviour
     def controller(self, lab: Lab) -> Any:
         """The controller that runs this scenario when none is given."""
-        return lab.default_controller(self)
+        return lab.task.default_controller(self)
 
     def metric_definitions(self, lab: Lab) -> tuple[Metric, ...]:
-        """Every metric :meth:`metrics` computes."""
-        return lab.metric_definitions()
+        """Every metric the scenario's runs are judged on, each with its computation."""
+        return lab.task.metric_definitions()
 
     def metrics(self, lab: Lab, trajectory: Trajectory, episode: Episode) -> dict[str, float]:
         """The metrics of one run (NaN for one the run was too short to measure)."""
-        return lab.metrics(trajectory, self)
+        return {m.name: float(m.compute(trajectory, self)) for m in self.metric_definitions(lab)}  # type: ignore[misc]
 
     def lines(self, lab: Lab) -> list[Line]:
         """The lines a recording draws: each requirement's guide, then the lab's own lines."""
         out = [line for requirement in self.spec for line in requirement.lines(self)]
-        return out + list(lab.lines(self))
+        return out + list(lab.presentation.lines(self))
 
     def panels(self, lab: Lab) -> list[tuple[str, list[str]]]:
         """The recording's time-series panels: ``(title, [column, ...])``."""
-        return lab.panels()
+        return lab.presentation.panels()
 
     def record_final(self, lab: Lab, rec: Any, trajectory: Trajectory, episode: Episode) -> None:
         """Log what the recording shows once, at the end (targets, paths, frequency responses)."""
-        lab.record_final(rec, trajectory, self)
+        lab.presentation.record_final(rec, trajectory, self)
 
 
 @dataclass(frozen=True)
@@ -161,7 +161,7 @@ class Episode:
         self.sample_time, self.duration = float(sample_time), float(duration)
         self.n_samples = math.floor(self.duration / self.sample_time + 1e-9) + 1
         self.times = np.arange(self.n_samples) * self.sample_time
-        self.noise = lab.measurement_noise(np.random.default_rng(seed), self.n_samples)
+        self.noise = lab.plant.measurement_noise(np.random.default_rng(seed), self.n_samples)
         #: What the run found beyond its metrics (a scenario's own results), reported with them.
         self.report: dict[str, Any] = {}
 
@@ -171,8 +171,8 @@ class Episode:
 
     def initial_state(self) -> np.ndarray:
         """The plant's state at t = 0 (``[qpos, qvel, act]``, or an LTI plant's x)."""
-        return self.lab.initial_state(self.scenario)
+        return self.lab.task.initial_state(self.scenario)
 
     def initial_control(self) -> np.ndarray:
         """The input before the first sample (it also fills the delay buffers of delayed actuators)."""
-        return self.lab.initial_control(self.scenario)
+        return self.lab.task.initial_control(self.scenario)

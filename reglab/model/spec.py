@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -49,11 +49,16 @@ def json_number(x: float) -> float | str:
 
 @dataclass(frozen=True)
 class Metric:
-    """A number computed from a run: ``name``, ``unit`` and what it measures (``description``)."""
+    """A number computed from a run: ``name``, ``unit``, what it measures (``description``) and its computation.
+
+    ``compute(trajectory, scenario)`` returns the value (NaN: the run was too short to measure it); a
+    task's metrics are the methods it marks with :func:`reglab.metric`.
+    """
 
     name: str
     unit: str
     description: str
+    compute: Callable[..., float] | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)

@@ -132,7 +132,7 @@ def _fig_3_9() -> tuple[Any, str]:
     from reglab.labs.tanks import TanksLab
 
     lab = TanksLab()
-    omega, gains = lab.observer_frequency_response()
+    omega, gains = lab.task.observer_frequency_response()
     figure = Figure(figsize=(WIDTH, 5.0), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.subplots(2, 2, sharex=True)
@@ -284,7 +284,7 @@ def _picture(lab_name: str) -> Callable[[], tuple[Any, str]]:
             ) from None
         camera = mujoco.MjvCamera()
         mujoco.mjv_defaultFreeCamera(model, camera)
-        camera.azimuth, camera.elevation, scale = lab.picture_view
+        camera.azimuth, camera.elevation, scale = lab.presentation.picture_view
         # Aim at the mechanism, not at the floor: the centre and the reach of the moving bodies' geoms.
         moving = [g for g in range(model.ngeom) if model.geom_bodyid[g] > 0]
         if moving:
@@ -302,7 +302,8 @@ def _picture(lab_name: str) -> Callable[[], tuple[Any, str]]:
         ax = figure.add_subplot()
         ax.imshow(image)
         ax.set_axis_off()
-        return figure, f"The {lab_name} model ({lab.mjcf}) at the start of its default scenario, rendered by MuJoCo."
+        mjcf = lab.plant.mjcf  # type: ignore[attr-defined]
+        return figure, f"The {lab_name} model ({mjcf}) at the start of its default scenario, rendered by MuJoCo."
 
     return draw
 

@@ -334,7 +334,7 @@ class Recorder:
             contents += [f"/signals/guide/{line.name}" for line in lines if line.signal in cols]
             views.append(rrb.TimeSeriesView(name=title, origin="/signals", contents=contents, axis_x=axis))
         series: Any = rrb.Vertical(*views, name="signals") if len(views) <= 6 else rrb.Grid(*views, name="signals")
-        extra = self.lab.extra_views() if len(self.runs) == 1 else []
+        extra = self.lab.presentation.extra_views() if len(self.runs) == 1 else []
         if extra:
             # Views on other timelines (a frequency response) get tabs of their own, not empty panels.
             series = rrb.Tabs(series, *extra)
@@ -405,7 +405,7 @@ class Recorder:
         self._append_poses(traj, start, stop, run)
         self.rows += stop - start
         if len(self.runs) == 1:
-            self.lab.record_block(self.rec, traj, start, stop)
+            self.lab.presentation.record_block(self.rec, traj, start, stop)
         self.rec.flush()
 
     def _append_poses(self, traj: Trajectory, start: int, stop: int, run: str | None) -> None:

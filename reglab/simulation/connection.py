@@ -251,7 +251,7 @@ def design_report(controller: Any) -> dict[str, Any]:
 def sample_steps(lab: Lab, sample_time: Any, what: str) -> tuple[float, int]:
     """``(Ts, k)``: a sample time (s) that is a whole number ``k`` of the lab's physics steps, or a ReglabError."""
     ts = number(sample_time, what, low=0.0, low_open=True, unit="s")
-    dt = lab.plant_timestep()
+    dt = lab.plant.plant_timestep()
     k = round(ts / dt)
     if k < 1 or abs(k * dt - ts) > 1e-9 * ts:
         raise ReglabError(f"{what} {ts:g} s is not a whole multiple of the physics time step {dt:g} s")

@@ -136,8 +136,8 @@ def _judged(index: int, member: Member, setup: RunSetup, traj: Trajectory, keep:
 def output_map(lab: Lab) -> OutputMap:
     """Where the lab's outputs are read: sensors that copy a state entry read from the state."""
     if lab.model is None:
-        return lab.output_map()
-    return read_from_state(lab.model, lab.output_map())
+        return lab.plant.output_map()
+    return read_from_state(lab.model, lab.plant.output_map())
 
 
 def _group_key(setup: RunSetup) -> tuple[Any, ...]:
@@ -145,10 +145,10 @@ def _group_key(setup: RunSetup) -> tuple[Any, ...]:
     lab, connection, episode = setup.lab, setup.connection, setup.episode
     m = lab.model
     if m is None:
-        sizes: tuple[Any, ...] = ("lti", len(lab.states), len(lab.inputs), len(lab.outputs), lab.plant_timestep())
+        sizes: tuple[Any, ...] = ("lti", len(lab.states), len(lab.inputs), len(lab.outputs), lab.plant.plant_timestep())
     else:
         sizes = (m.nq, m.nv, m.na, m.nu, m.nsensordata, mujoco.mj_stateSize(m, _INTEGRATION))
-    index = lab.input_order() if m is not None else None
+    index = lab.plant.input_order() if m is not None else None
 
     def ints(a: np.ndarray | None) -> tuple[int, ...] | None:
         return None if a is None else tuple(int(v) for v in a)
@@ -166,7 +166,7 @@ def _group_key(setup: RunSetup) -> tuple[Any, ...]:
         ints(connection.reference_index),
         ints(connection.input_index),
         connection.n_returned,
-        lab.input_offsets is None,
+        lab.plant.input_offsets is None,
     )
 
 
@@ -214,11 +214,11 @@ def simulate_setups(
             outputs = output_map(first)
             plants: Plants
             if first.model is None:
-                systems = [setups[k].lab.system for k in part]  # type: ignore[attr-defined]
-                plants = LtiPlants(systems, first.plant_timestep(), first.inputs.names, first.input_limits)
+                systems = [setups[k].lab.plant.system for k in part]  # type: ignore[attr-defined]
+                plants = LtiPlants(systems, first.plant.plant_timestep(), first.inputs.names, first.input_limits)
             else:
-                models = [setups[k].lab.mujoco_model() for k in part]
-                plants = mujoco_plants(models, outputs, ctrl_index=first.input_order(), nthread=nthread)
+                models = [setups[k].lab.plant.mujoco_model() for k in part]
+                plants = mujoco_plants(models, outputs, ctrl_index=first.plant.input_order(), nthread=nthread)
             side = _controller_side([setups[k] for k in part])
             loop = ClosedLoop(runs, plants, side, outputs, progress=progress, flush_every=flush_every)
             for k, run in zip(part, loop.run(), strict=True):

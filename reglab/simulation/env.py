@@ -63,12 +63,12 @@ class LabEnvironment(dm_env.Environment):
             self.plant: Any = MujocoSingle(
                 self.physics.model.ptr,
                 self._outputs,
-                ctrl_index=lab.input_order(),
+                ctrl_index=lab.plant.input_order(),
                 data=self.physics.data.ptr,
                 current=True,
             )
         else:
-            self.plant = LtiPlants([lab.system], lab.plant_timestep(), lab.inputs.names, lab.input_limits)  # type: ignore[attr-defined]
+            self.plant = LtiPlants([lab.plant.system], lab.plant.plant_timestep(), lab.inputs.names, lab.input_limits)  # type: ignore[attr-defined]
         self._low, self._high = lab.input_limits
         self._agent = _Agent()
         self._connection = Connection(
@@ -126,7 +126,7 @@ class LabEnvironment(dm_env.Environment):
         loop.sample(self._sample)
         observation = self._observation()
         state = loop.X[0, self._sample].copy()
-        reward = -self.lab.stage_cost(state, loop.U[0, i], loop.R[0, self._sample])
+        reward = -self.lab.task.stage_cost(state, loop.U[0, i], loop.R[0, self._sample])
         if self._sample >= loop.n - 1:
             return dm_env.truncation(reward, observation)
         return dm_env.transition(reward, observation)

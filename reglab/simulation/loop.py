@@ -128,18 +128,18 @@ class ClosedLoop:
         self.times: list[float] = trajectories[0].time.tolist()
         self.low = np.array([s.low for s in first.lab.states])
         self.high = np.array([s.high for s in first.lab.states])
-        self.input_low, self.input_high = first.lab.input_limits
+        self.input_low, self.input_high = first.lab.plant.input_limits
         self.alive = np.ones(self.size, dtype=bool)
         self.stopped = 0  #: how many members have stopped (the loop checks this number, not the mask, each sample)
         # The inputs the controllers return, before they are placed among the lab's inputs and offset.
         self.input_index = first.connection.input_index
-        offsets = [run.lab.input_offsets for run in self.runs]
+        offsets = [run.lab.plant.input_offsets for run in self.runs]
         if any(o is None for o in offsets) and not all(o is None for o in offsets):
             raise RuntimeError("members of one loop must all have input offsets, or none")
         self.offsets = None if offsets[0] is None else np.stack(offsets)  # type: ignore[arg-type]
         self.placed = self.input_index is not None or self.offsets is not None
         self.returned = np.empty((self.size, first.connection.n_returned)) if self.placed else self.U
-        self.derived = [run.lab.derived_computation(run.episode) for run in self.runs]
+        self.derived = [run.lab.plant.derived_computation(run.episode) for run in self.runs]
         self.progress = _Progress(f"{first.lab.name}/{first.episode.scenario.name}", first.episode.duration, progress)
         self.events = self._schedule()
 

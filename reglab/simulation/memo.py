@@ -48,71 +48,6 @@ def design_memo() -> Iterator[dict[Any, Any]]:
         _store.reset(token)
 
 
-def active() -> dict[Any, Any] | None:
-    """The memo's store while a :func:`design_memo` block is open, else None."""
-    return _store.get()
-
-
-class ReadRecorder:
-    """Stands in for a parameters object and notes which of them are read.
-
-    Anything but a parameter (``as_dict``, ``replace``, a method of the parameters' class) could read
-    any of them, so it counts as reading all of them (``everything``).  A recorder may stand in for
-    another: both note the read.
-    """
-
-    def __init__(self, params: Any):
-        fields = params._fields if isinstance(params, ReadRecorder) else type(params).declaration()
-        object.__setattr__(self, "_params", params)
-        object.__setattr__(self, "_fields", fields)
-        object.__setattr__(self, "names", set())
-        object.__setattr__(self, "everything", False)
-
-    def __getattr__(self, name: str) -> Any:
-        if name in object.__getattribute__(self, "_fields"):
-            self.names.add(name)
-        else:
-            object.__setattr__(self, "everything", True)
-        return getattr(object.__getattribute__(self, "_params"), name)
-
-
-_MISSING = object()
-
-
-def made_once(owner: Any, what: tuple[Any, ...], make: Callable[[], R]) -> R:
-    """``make()``; inside a memo, its result remembered for equal values of the parameters it reads.
-
-    ``make`` is a function of ``owner.params`` (a lab's parameters): it runs under a
-    :class:`ReadRecorder` standing in for them, so the parameters it reads are known, and equal values
-    of one of its recorded read sets mean the same path through it, the same reads and the same result.
-    Results are remembered per ``(type(owner), *what)``; ``make`` may itself call :func:`made_once`.
-    """
-    store = _store.get()
-    if store is None:
-        return make()
-    traces = (type(owner), what, "parameters read")
-
-    def key(names: tuple[str, ...]) -> tuple[Any, ...]:
-        return (type(owner), *what, tuple((n, repr(getattr(owner.params, n))) for n in names))
-
-    for names in store.get(traces, ()):
-        found = store.get(key(names), _MISSING)
-        if found is not _MISSING:
-            return found
-    params, recorder = owner.params, ReadRecorder(owner.params)
-    owner.params = recorder
-    try:
-        value = make()
-    finally:
-        owner.params = params
-    declared = tuple(type(owner).parameter_type.declaration())
-    names = declared if recorder.everything else tuple(n for n in declared if n in recorder.names)
-    if names not in store.setdefault(traces, []):
-        store[traces].append(names)
-    store[key(names)] = value
-    return value
-
-
 def value_key(value: Any) -> Any:
     """A hashable key equal for equal values (arrays and models by their bytes); a TypeError when there is none."""
     if value is None or isinstance(value, bool | int | str):
@@ -130,7 +65,6 @@ def value_key(value: Any) -> Any:
     if isinstance(value, dict):
         return ("d", tuple(sorted((str(k), value_key(v)) for k, v in value.items())))
     import control
-    import mujoco
 
     if isinstance(value, control.StateSpace):
         return (
@@ -141,21 +75,6 @@ def value_key(value: Any) -> Any:
             value_key(value.D),
             value_key(value.dt),
         )
-    if isinstance(value, mujoco.MjModel):
-        # Serializing a model costs more than the linearization it keys is worth remembering for, and
-        # inside a memo a model is not edited (its members share it: see Lab.build_model), so its key is
-        # kept by identity; the entry holds the model, so the id is not reused while the entry lives.
-        store = _store.get()
-        kept = None if store is None else store.get(("model key", id(value)))
-        if kept is not None and kept[0] is value:
-            return kept[1]
-        size = mujoco.mj_sizeModel(value)
-        buffer = np.empty(size, dtype=np.uint8)
-        mujoco.mj_saveModel(value, None, buffer)
-        key = ("model", hashlib.blake2b(buffer.tobytes()).digest())
-        if store is not None:
-            store[("model key", id(value))] = (value, key)
-        return key
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return (
             type(value).__qualname__,

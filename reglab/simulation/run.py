@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 from reglab.controllers.base import as_jsonable
 from reglab.errors import ReglabError
-from reglab.model.lab import Lab
+from reglab.model.lab import Lab, SharedPieces
 from reglab.model.scenario import Episode, Scenario
 from reglab.model.spec import SpecRow, json_number
 from reglab.simulation.connection import Connection, connect, design_report, make_controller
@@ -203,8 +203,11 @@ class RunResult:
         }
 
 
-def true_plant(nominal: Lab, plant: Mapping[str, Any]) -> Lab:
-    """A copy of ``nominal`` whose plant parameters ``plant`` differ: the rig as it really is."""
+def true_plant(nominal: Lab, plant: Mapping[str, Any], made: Callable[..., Lab] | None = None) -> Lab:
+    """A copy of ``nominal`` whose plant parameters ``plant`` differ: the rig as it really is.
+
+    ``made(cls, parameter_set, values)`` makes it (a sweep's set-up shares the pieces it can).
+    """
     declared = nominal.parameter_type.declaration()
     for name in plant:
         if name not in declared:
@@ -215,7 +218,10 @@ def true_plant(nominal: Lab, plant: Mapping[str, Any]) -> Lab:
                 f"parameter {name} is a {declared[name].group} parameter: only the plant's can differ from what "
                 f"the controller is told; use one of {', '.join(plant_names)}"
             )
-    return type(nominal)(nominal.parameter_set, {**nominal.params.as_dict(), **plant})
+    values = {**nominal.params.as_dict(), **plant}
+    if made is None:
+        return type(nominal)(nominal.parameter_set, values)
+    return made(type(nominal), nominal.parameter_set, values)
 
 
 @dataclass
@@ -251,17 +257,31 @@ class RunSetup:
 
 
 class SetupCache:
-    """Labs and the labs' own controllers made once for many runs of one lab (the sweeps' setup).
+    """What many runs of one lab share, made once: the sweeps' and checks' set-up.
 
-    A lab is keyed by its parameter set and values, the true plant by those and its own values, and a
-    lab's own controller by its nominal lab and the initial states; each run gets a deep copy of the
-    cached controller (fresh, as if just designed: it is reset before the run).  A controller of the
-    user's (a class or ``FILE:CLASS``) is made anew for every run: its constructor is theirs.
+    A lab's plant model is shared by the labs whose plant and numerics parameters (and those it names
+    in ``also_reads``) are equal, its scenarios by those whose plant, numerics and scenario parameters
+    are: what the parameters' groups declare each piece reads (:meth:`Lab.plant_key`,
+    :meth:`Lab.scenarios_key`).  A lab is kept by its parameter set and values, the true plant by those
+    and its own values, and a lab's own controller by its nominal lab and the initial states; each run
+    gets a deep copy of the cached controller (fresh, as if just designed: it is reset before the run).
+    A controller of the user's (a class or ``FILE:CLASS``) is made anew for every run: its constructor
+    is theirs.
     """
 
     def __init__(self) -> None:
         self._store: dict[Any, Any] = {}
         self.hits = self.misses = 0
+
+    def lab(self, cls: type[Lab], parameter_set: str | None, overrides: Mapping[str, Any] | None) -> Lab:
+        """``cls(parameter_set, overrides)``, its plant model and scenarios shared with the labs made before."""
+        probe = cls.resolve(parameter_set, overrides)
+        plant_key, scenarios_key = cls.plant_key_of(probe), cls.scenarios_key_of(probe)
+        shared = SharedPieces(self._store.get(plant_key), self._store.get(scenarios_key))
+        made = cls(parameter_set, overrides, shared=shared)
+        self._store.setdefault(plant_key, made.plant)
+        self._store.setdefault(scenarios_key, made.scenarios_made)
+        return made
 
     def get(self, key: Any, make: Callable[[], Any]) -> Any:
         try:
@@ -303,7 +323,16 @@ def prepare(
         """``make()``, or with a cache its result for ``what`` of this lab and these parameters."""
         return make() if cache is None or key is None else cache.get((*what, key), make)
 
-    nominal = kept(("lab",), lambda: as_lab(lab, params, overrides))
+    def made(cls: type[Lab], parameter_set: str | None, values: Mapping[str, Any] | None) -> Lab:
+        return cls(parameter_set, values) if cache is None else cache.lab(cls, parameter_set, values)
+
+    if isinstance(lab, str) and cache is not None:
+        from reglab.model.registry import check_overrides, lab_class
+
+        check_overrides(overrides)
+        nominal = kept(("lab",), lambda: made(lab_class(lab), params, overrides))
+    else:
+        nominal = kept(("lab",), lambda: as_lab(lab, params, overrides))
     seed = check_seed(seed)
     scen = nominal.scenario(scenario)
     for what, given in (("plant", plant), ("initial", initial)):
@@ -316,11 +345,12 @@ def prepare(
                 raise ReglabError(f"unknown state {name!r} for an initial value; the states are {states}")
         initial = {name: number(value, f"initial {name}") for name, value in initial.items()}
         scen = dataclasses.replace(scen, initial_state={**scen.initial_state, **initial})
-    lab_obj = kept(("plant", _frozen(plant)), lambda: true_plant(nominal, plant)) if plant else nominal
+    lab_obj = kept(("plant", _frozen(plant)), lambda: true_plant(nominal, plant, made)) if plant else nominal
     if controller is None and key is not None:
         prototype = kept(("controller", scenario, _frozen(initial)), lambda: make_controller(nominal, None, scen))
         # The labs are shared, not copied: a controller made from one may keep a reference to it.
-        ctrl = copy.deepcopy(prototype, {id(nominal): nominal, id(lab_obj): lab_obj})
+        keep = (nominal, lab_obj, nominal.plant, lab_obj.plant, nominal.task, lab_obj.task)
+        ctrl = copy.deepcopy(prototype, {id(o): o for o in keep})
     else:
         ctrl = make_controller(nominal, controller, scen)
     connection, episode = _connected(lab_obj, ctrl, scen, seed, duration, own=controller is None)

@@ -12,7 +12,7 @@ class MyFeedforward:
         p = lab.params
         self.sample_time = h = p.control_period  # s
         s = control.tf("s")
-        G = lab.plant_model()  # the model: (10 s + 20) / (s^3 + 5 s^2 + 14 s + 24)
+        G = lab.task.design_model()  # the model: (10 s + 20) / (s^3 + 5 s^2 + 14 s + 24)
         F = p.kp + p.ki / s + p.kd * s / (p.tf * s + 1)  # the thesis's PID
         # Task 1: the reference model, a critically damped second-order step of wm rad/s.
         Gm = p.wm**2 / (s**2 + 2 * p.zeta_m * p.wm * s + p.wm**2)

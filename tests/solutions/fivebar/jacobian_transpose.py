@@ -20,7 +20,7 @@ class JacobianTranspose:
         # Task-space inertia Lambda = (J M^-1 J^T)^-1 (kg) at the home pose (the reach's start): the mass
         # the tip "feels" in each direction there.  128 kg (both directions) for the thesis's arm, 0.27 and
         # 0.42 kg for the desk arm.
-        qpos = lab.qpos_at_tip(p.start_x, p.start_y)  # rad
+        qpos = lab.plant.qpos_at_tip(p.start_x, p.start_y)  # rad
         pts = loop_points(qpos, p.L1, p.L2)
         J = closed_chain_jacobian(np.concatenate([pts["p1"], pts["p2"], pts["tip1"]]))  # m/rad
         M = reduced_inertia(qpos, p.L1, p.L2, p.width, p.density)  # kg m^2

@@ -35,11 +35,11 @@ class MySwingUp:
 
         # The apparatus, from the parameters (kg m^2, N m).
         m3, L2, l3 = p.pendulum_mass, p.arm_length, p.pendulum_length / 2
-        self.J_B = lab.pendulum_pivot_inertia  # the pendulum about its hinge B: J3 + m3 l3^2
+        self.J_B = lab.plant.pendulum_pivot_inertia  # the pendulum about its hinge B: J3 + m3 l3^2
         self.J_ax = p.pendulum_axial_inertia  # the pendulum about its own axis
         self.J0 = p.column_inertia + p.arm_inertia + m3 * L2**2 + self.J_ax  # about the vertical, pendulum upright
         self.c = m3 * L2 * l3  # coupling
-        self.mgl = lab.pendulum_mgl  # m3 g l3
+        self.mgl = lab.plant.pendulum_mgl  # m3 g l3
         self.Er = 2.0 * self.mgl  # J: upright at rest, measured from hanging at rest
         # Which energy to pump: "available" if the arm keeps its momentum over a swing (the frictionless thesis
         # arm), "pendulum" (its own) if friction and the motor's back-emf stop it sooner (the QUBE: 0.57 s against
@@ -56,7 +56,7 @@ class MySwingUp:
 
         # Balance: discrete LQ on MuJoCo's linearization at the upright, with the lab's weights (given).
         Q1 = np.diag([p.q_arm, p.q_pendulum, p.q_arm_rate, p.q_pendulum_rate])
-        self.L = sampled_lq(lab.balance_model(), Q1, [[p.q_input]], self.sample_time).gain.ravel()
+        self.L = sampled_lq(lab.plant.balance_model(), Q1, [[p.q_input]], self.sample_time).gain.ravel()
 
         # The switch, with hysteresis (rad): catch inside capture_angle, give up outside fall_angle.
         self.capture_angle = 0.2

@@ -11,7 +11,7 @@ class MyTankControl:
     def __init__(self, lab):
         p = lab.params  # nominal values only: under `reglab check` the true tanks differ
         h = self.sample_time = p.control_period  # s
-        self.x0, self.u0 = lab.x0, lab.u0  # operating point: levels (m), pump voltages (V)
+        self.x0, self.u0 = lab.plant.x0, lab.plant.u0  # operating point: levels (m), pump voltages (V)
         plant = lab.linearize("x0")  # deviations from (x0, u0): 4 levels, 2 pumps, 2 measured levels
         self.Ad, self.Bd = zoh(plant, h)
         self.C = np.asarray(plant.C)
