@@ -64,6 +64,7 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 from reglab.controllers import OpenLoop
+from reglab.labs import THESIS_PAGE_SECTIONS
 
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
@@ -74,7 +75,7 @@ from reglab.model.ports import InputPort, OutputPort, Port, StatePort
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, OpenLoopScenario, Reference, Scenario
 from reglab.model.spec import Bound, Requirement, Spec
-from reglab.model.task import Task, Variations, metric
+from reglab.model.task import Task, Tuning, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["BeltDriveLab", "BeltDriveParameters", "BeltDrivePhysics", "BeltDrivePlant", "BeltDriveTask"]
@@ -253,6 +254,7 @@ class BeltDriveTask(Task[BeltDriveParameters]):
     """A spin-up, a brake and coasting (``spin-up``): MuJoCo's belt against the reduced ODE."""
 
     default_scenario = "spin-up"
+    tuning = Tuning("torque", 0.08, 0.12)
     variations = Variations(parameters={"J1": 0.1, "J2": 0.1, "r1": 0.1, "r2": 0.1})
 
     # -------------------------------------------------------------- scenarios
@@ -312,6 +314,8 @@ class BeltDriveLab(Lab[BeltDriveParameters]):
     """Two wheels and a belt: MuJoCo's joint equality constraint against the reduced ODE (thesis 2.3)."""
 
     name = "belt_drive"
+    page = "../docs/labs/belt_drive.md"
+    page_sections = THESIS_PAGE_SECTIONS
     title = "belt transmission: an index-2 DAE as a MuJoCo equality constraint vs the reduced ODE (thesis 2.3)"
     parameter_type = BeltDriveParameters
     plant_type = BeltDrivePlant

@@ -48,6 +48,7 @@ from typing import ClassVar, Literal
 import numpy as np
 from reglab.analysis import overshoot, settling_time, steady_state_error
 from reglab.controllers import PID
+from reglab.labs import THESIS_PAGE_SECTIONS
 
 from reglab.model.lab import Lab
 from reglab.model.parameters import Parameters, choice, quantity
@@ -58,7 +59,7 @@ from reglab.model.ports import InputPort, OutputPort, ReferencePort, StatePort
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Disturbance, Reference, Scenario
 from reglab.model.spec import Line, OvershootLimit, Requirement, SettlingBand, Spec
-from reglab.model.task import Task, Variations, metric
+from reglab.model.task import Task, Tuning, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["DCMotorLab", "DCMotorParameters", "DCMotorPhysics", "DCMotorPlant", "DCMotorTask"]
@@ -164,6 +165,7 @@ class DCMotorTask(Task[DCMotorParameters]):
     """A speed step, then a load torque (``step``), under CTMS's specification."""
 
     default_scenario = "step"
+    tuning = Tuning("kp", 12.0, 20.0)
     variations = Variations(parameters={"J": 0.1, "b": 0.1, "K": 0.1, "R": 0.1, "L": 0.1})
 
     def make_scenarios(self) -> Mapping[str, Scenario]:
@@ -263,6 +265,8 @@ class DCMotorLab(Lab[DCMotorParameters]):
     """A DC motor and flywheel under PID speed control (thesis Lab 1)."""
 
     name = "dc_motor"
+    page = "../docs/labs/dc_motor.md"
+    page_sections = THESIS_PAGE_SECTIONS
     title = "DC motor speed control with PID (thesis 3.2)"
     parameter_type = DCMotorParameters
     parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"ctms": {}}

@@ -72,6 +72,7 @@ import control
 import numpy as np
 from reglab.analysis import observable_canonical_form, steady_state_error, step_info
 from reglab.controllers import ReferenceFeedforward, SampledBlock
+from reglab.labs import THESIS_PAGE_SECTIONS
 
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
@@ -81,7 +82,7 @@ from reglab.model.ports import InputPort, Port, ReferencePort, StatePort
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, Reference, Scenario
 from reglab.model.spec import Bound, OvershootLimit, Requirement, SettlingBand, Spec
-from reglab.model.task import Task, Variations, metric
+from reglab.model.task import Task, Tuning, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 from reglab.validation import number
 
@@ -192,6 +193,7 @@ class FeedforwardTask(Task[FeedforwardParameters]):
     """A reference step with the reference model and feedforward (``feedforward``), and with the PID alone."""
 
     default_scenario = "feedforward"
+    tuning = Tuning("kp", 1.2, 1.8)
     # The model error the feedforward is designed around: the true plant's gain.
     variations = Variations(parameters={"plant_gain": 0.1})
 
@@ -336,6 +338,8 @@ class FeedforwardLab(Lab[FeedforwardParameters]):
     """PID with a reference model and feedforward on the thesis's third-order plant (thesis Lab 2)."""
 
     name = "feedforward"
+    page = "../docs/labs/feedforward.md"
+    page_sections = THESIS_PAGE_SECTIONS
     title = "feedforward from the reference signal: PID, reference model Gm and Ff = Gm / G (thesis 3.3)"
     parameter_type = FeedforwardParameters
     parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"thesis": {}}

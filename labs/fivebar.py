@@ -163,6 +163,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 from reglab.controllers.task_space import JacobianTaskSpacePID, TaskSpacePID, ThesisTaskSpacePID, closed_chain_jacobian
+from reglab.labs import THESIS_PAGE_SECTIONS
 
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
@@ -173,7 +174,7 @@ from reglab.model.ports import InputPort, OutputPort, Port, ReferencePort, State
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, Reference, Scenario
 from reglab.model.spec import AfterEachStep, Bound, Requirement, Spec
-from reglab.model.task import Task, Variations, metric
+from reglab.model.task import Task, Tuning, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
 __all__ = [
@@ -602,6 +603,7 @@ class FiveBarTask(Task[FiveBarParameters]):
     """One target (``reach``) and a square of them (``waypoints``), under the thesis's task-space PID."""
 
     default_scenario = "reach"
+    tuning = Tuning("K2", 1920.0, 2880.0)
     variations = Variations(
         parameters={"L1": 0.1, "L2": 0.1, "width": 0.1, "density": 0.1},
         initial_state={"v1": 0.02, "v2": 0.02},
@@ -897,6 +899,8 @@ class FiveBarLab(Lab[FiveBarParameters]):
     """The thesis's robot arm: a closed loop of four bars driven at the base, tip under task-space PID (Lab 5)."""
 
     name = "fivebar"
+    page = "../docs/labs/fivebar.md"
+    page_sections = THESIS_PAGE_SECTIONS
     title = "robot arm, a closed kinematic loop: task-space PID through H^-1 (thesis 3.6)"
     parameter_type = FiveBarParameters
     parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {

@@ -219,6 +219,7 @@ from reglab.controllers.swingup import (
     rotary_pendulum_energies,
     wrap_angle,
 )
+from reglab.labs import THESIS_PAGE_SECTIONS
 
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
@@ -231,7 +232,7 @@ from reglab.model.ports import InputPort, OutputPort, Port, StatePort
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Disturbance, Episode, Reference, Scenario
 from reglab.model.spec import Bound, FinalStretch, Line, Requirement, Spec
-from reglab.model.task import Task, Variations, metric
+from reglab.model.task import Task, Tuning, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["FurutaLab", "FurutaParameters", "FurutaPhysics"]
@@ -653,6 +654,7 @@ class FurutaTask(Task[FurutaParameters]):
     """Swing up (``swingup``), stay up after a push (``balance``), and the linear model against MuJoCo."""
 
     default_scenario = "swingup"
+    tuning = Tuning("q_pendulum", 80.0, 120.0)
     variations = Variations(
         parameters={
             "arm_mass": 0.1,
@@ -875,6 +877,8 @@ class FurutaLab(Lab[FurutaParameters]):
     """Rotary (Furuta) pendulum: energy swing-up, supervisor, LQ balance (thesis Lab 6)."""
 
     name = "furuta"
+    page = "../docs/labs/furuta.md"
+    page_sections = THESIS_PAGE_SECTIONS
     title = "rotary (Furuta) pendulum: energy swing-up and LQ balance (thesis 3.7)"
     parameter_type = FurutaParameters
     parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {

@@ -92,6 +92,7 @@ import mujoco
 import numpy as np
 from reglab.analysis import settling_time, steady_state_error
 from reglab.controllers import ObserverStateFeedback
+from reglab.labs import THESIS_PAGE_SECTIONS
 
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
@@ -102,7 +103,7 @@ from reglab.model.plant import ModelSpec, MujocoPlantModel
 from reglab.model.ports import InputPort, OutputPort, ReferencePort, StatePort
 from reglab.model.scenario import Reference, Scenario
 from reglab.model.spec import Bound, Requirement, SettlingBand, Spec
-from reglab.model.task import Task, Variations, metric
+from reglab.model.task import Task, Tuning, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
 __all__ = ["PendulumLab", "PendulumParameters", "PendulumPhysics", "PendulumPlant", "PendulumTask"]
@@ -229,6 +230,7 @@ class PendulumTask(Task[PendulumParameters]):
     """Balance and step (``balance``), and the linear model against MuJoCo (``linear-vs-nonlinear``)."""
 
     default_scenario = "balance"
+    tuning = Tuning("q_theta", 500.0, 2000.0)
     variations = Variations(
         parameters={"m": 0.1, "H": 0.1, "J": 0.1, "g": 0.1},
         initial_state={"theta": 0.02},
@@ -333,6 +335,8 @@ class PendulumLab(Lab[PendulumParameters]):
     """Inverted pendulum balanced by a hinge torque; LQ + Kalman observer (thesis Lab 3)."""
 
     name = "pendulum"
+    page = "../docs/labs/pendulum.md"
+    page_sections = THESIS_PAGE_SECTIONS
     title = "inverted pendulum: LQ state feedback on a Kalman observer (thesis 3.4)"
     parameter_type = PendulumParameters
     parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {"thesis": {}, "physical": {"g": 9.81}}

@@ -100,6 +100,7 @@ import numpy as np
 import rerun as rr
 from reglab.analysis import settling_time, solve_are, steady_state_error
 from reglab.controllers import ObserverStateFeedback
+from reglab.labs import THESIS_PAGE_SECTIONS
 
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
@@ -111,7 +112,7 @@ from reglab.model.ports import InputPort, OutputPort, Port, ReferencePort, State
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, Reference, Scenario
 from reglab.model.spec import Line, Requirement, SettlingBand, Spec
-from reglab.model.task import Task, Variations, metric
+from reglab.model.task import Task, Tuning, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 
 __all__ = [
@@ -436,6 +437,7 @@ class TanksTask(Task["TanksParameters"]):
     """To the operating point, far from it, with integral action, and the linear model against MuJoCo."""
 
     default_scenario = "operating-point"
+    tuning = Tuning("q_level", 500.0, 2000.0)
     also_reads = ("pump1_op", "pump2_op")
     # The tanks start empty (the task's start): only the rig varies.
     variations = Variations(
@@ -696,6 +698,8 @@ class TanksLab(Lab["TanksParameters"]):
     """Four-tank process: LQ on a Kalman observer around an operating point (thesis Lab 4)."""
 
     name = "tanks"
+    page = "../docs/labs/tanks.md"
+    page_sections = THESIS_PAGE_SECTIONS
     title = "four-tank process: LQ + Kalman observer around an operating point (thesis 3.5)"
     parameter_type = TanksParameters
     parameter_sets: ClassVar[Mapping[str, Mapping[str, float | str]]] = {

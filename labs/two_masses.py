@@ -52,6 +52,7 @@ from typing import ClassVar
 
 import numpy as np
 from reglab.controllers import OpenLoop
+from reglab.labs import THESIS_PAGE_SECTIONS
 
 from reglab.model.lab import Lab
 from reglab.model.parameters import Parameters, quantity
@@ -61,7 +62,7 @@ from reglab.model.ports import InputPort, OutputPort, Port, StatePort
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, OpenLoopScenario, Reference, Scenario
 from reglab.model.spec import Bound, Requirement, Spec
-from reglab.model.task import Task, Variations, metric
+from reglab.model.task import Task, Tuning, Variations, metric
 from reglab.simulation.trajectory import Trajectory
 from reglab.validation import number
 
@@ -250,6 +251,7 @@ class TwoMassesTask(Task[TwoMassesParameters]):
     """A push, then coasting (``push``): MuJoCo against the eigenmodes."""
 
     default_scenario = "push"
+    tuning = Tuning("force", 8.0, 12.0)
     variations = Variations(parameters={"m1": 0.1, "m2": 0.1, "K": 0.1})
 
     def make_scenarios(self) -> Mapping[str, Scenario]:
@@ -327,6 +329,8 @@ class TwoMassesLab(Lab[TwoMassesParameters]):
     """Two carts and a spring, acausally connected: MuJoCo against the eigenmode solution (thesis 2.4)."""
 
     name = "two_masses"
+    page = "../docs/labs/two_masses.md"
+    page_sections = THESIS_PAGE_SECTIONS
     title = "two masses and a spring, acausally connected: MuJoCo vs the analytic eigenmodes (thesis 2.4)"
     parameter_type = TwoMassesParameters
     plant_type = TwoMassesPlant

@@ -39,6 +39,14 @@ from reglab.errors import ControllerError, DivergenceError, ReglabError, Riccati
 _LAZY = {
     "make_environment": "reglab.simulation.env",
     "Lab": "reglab.model.lab",
+    **dict.fromkeys(("ModelSpec", "MujocoPlantModel", "PlantModel"), "reglab.model.plant"),
+    "LtiPlantModel": "reglab.model.lti",
+    **dict.fromkeys(("Task", "Tuning", "Variations", "metric"), "reglab.model.task"),
+    "Presentation": "reglab.model.presentation",
+    "Physics": "reglab.model.physics",
+    **dict.fromkeys(("check", "CheckResult"), "reglab.teaching.check"),
+    "compare": "reglab.teaching.compare",
+    "grade": "reglab.teaching.grade",
     **dict.fromkeys(("Parameters", "choice", "quantity"), "reglab.model.parameters"),
     **dict.fromkeys(("InputPort", "OutputPort", "Port", "Ports", "ReferencePort", "StatePort"), "reglab.model.ports"),
     **dict.fromkeys(("lab_class", "lab_names", "load_lab"), "reglab.model.registry"),
@@ -66,8 +74,12 @@ _SUBPACKAGES = ("analysis", "controllers", "labs")
 
 if TYPE_CHECKING:
     from reglab.model.lab import Lab
+    from reglab.model.lti import LtiPlantModel
     from reglab.model.parameters import Parameters, choice, quantity
+    from reglab.model.physics import Physics
+    from reglab.model.plant import ModelSpec, MujocoPlantModel, PlantModel
     from reglab.model.ports import InputPort, OutputPort, Port, Ports, ReferencePort, StatePort
+    from reglab.model.presentation import Presentation
     from reglab.model.registry import lab_class, lab_names, load_lab
     from reglab.model.scenario import Disturbance, Episode, Reference, Scenario
     from reglab.model.spec import (
@@ -82,10 +94,14 @@ if TYPE_CHECKING:
         Spec,
         SpecRow,
     )
+    from reglab.model.task import Task, Tuning, Variations, metric
     from reglab.simulation.env import make_environment
     from reglab.simulation.run import RunResult, run, simulate
     from reglab.simulation.trajectory import Trajectory
     from reglab.sweeps.sweep import SweepResult, sweep
+    from reglab.teaching.check import CheckResult, check
+    from reglab.teaching.compare import compare
+    from reglab.teaching.grade import grade
 
 
 def __getattr__(name: str) -> Any:
@@ -111,6 +127,7 @@ except PackageNotFoundError:  # a checkout run without installing
 __all__ = [
     "AfterEachStep",
     "Bound",
+    "CheckResult",
     "ControllerError",
     "Disturbance",
     "DivergenceError",
@@ -119,12 +136,18 @@ __all__ = [
     "InputPort",
     "Lab",
     "Line",
+    "LtiPlantModel",
     "Metric",
+    "ModelSpec",
+    "MujocoPlantModel",
     "OutputPort",
     "OvershootLimit",
     "Parameters",
+    "Physics",
+    "PlantModel",
     "Port",
     "Ports",
+    "Presentation",
     "Reference",
     "ReferencePort",
     "ReglabError",
@@ -137,12 +160,19 @@ __all__ = [
     "SpecRow",
     "StatePort",
     "SweepResult",
+    "Task",
     "Trajectory",
+    "Tuning",
+    "Variations",
+    "check",
     "choice",
+    "compare",
+    "grade",
     "lab_class",
     "lab_names",
     "load_lab",
     "make_environment",
+    "metric",
     "quantity",
     "run",
     "simulate",

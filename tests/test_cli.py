@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from conftest import cli
 
-import reglab
 from reglab import Lab, Reference, Requirement, Scenario, Spec
 from reglab.cli.commands import main
 from reglab.model.plant import MujocoPlantModel
@@ -46,7 +45,6 @@ def broken_lab(monkeypatch, tmp_path):
     path = tmp_path / "broken.xml"
     path.write_text(BROKEN_XML)
     monkeypatch.setattr(BrokenPlant, "mjcf", str(path))
-    monkeypatch.setitem(reglab.model.registry.LABS, "broken", "test_cli:BrokenLab")
 
 
 def test_list(capsys):
@@ -233,7 +231,7 @@ def test_bad_controllers_are_one_line_with_exit_2(capsys, tmp_path, body, cls, m
 
 
 def test_mjcf_that_does_not_compile(capsys, broken_lab):
-    code, _, err = cli(capsys, "run", "broken", "--no-record")
+    code, _, err = cli(capsys, "run", "test_cli:BrokenLab", "--no-record")  # a lab as MODULE:CLASS
     assert code == 2
     assert err.count("\n") == 1 and "the MJCF of lab broken (broken.xml) does not compile" in err
 

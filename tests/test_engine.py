@@ -18,17 +18,14 @@ from reglab.model.registry import lab_names, load_lab
 from reglab.simulation.engine import Member, run_members
 from reglab.teaching.check import draw_variations
 
+# Every registered lab with a MuJoCo model, and the knob its task declares (a parameter the controller is told).
 MUJOCO_LABS = [name for name in lab_names() if load_lab(name).model is not None]
-# Per lab, a parameter the controller is told (a design or a scenario change) and two values for it.
-TOLD = {
-    "pendulum": ("q_theta", (500.0, 2000.0)),
-    "tanks": ("q_level", (500.0, 2000.0)),
-    "dc_motor": ("kp", (12.0, 20.0)),
-    "fivebar": ("K2", (1920.0, 2880.0)),
-    "furuta": ("q_pendulum", (80.0, 120.0)),
-    "belt_drive": ("torque", (0.08, 0.12)),
-    "two_masses": ("force", (8.0, 12.0)),
-}
+
+
+def told(lab: str) -> tuple[str, tuple[float, float]]:
+    tuning = load_lab(lab).task.tuning
+    assert tuning is not None, f"lab {lab}: its task declares no tuning (reglab.Tuning), which this test varies"
+    return tuning.parameter, (tuning.low, tuning.high)
 
 
 def assert_same_as_single_run(lab: str, scenario: str | None, result, **single) -> None:
@@ -43,20 +40,20 @@ def assert_same_as_single_run(lab: str, scenario: str | None, result, **single) 
         np.testing.assert_array_equal(result.trajectory[key], alone.trajectory[key], err_msg=key)
 
 
-def test_every_mujoco_lab_has_a_told_parameter_here():
-    assert set(MUJOCO_LABS) == set(TOLD)
-    for lab, (name, _) in TOLD.items():
-        assert name in load_lab(lab).parameter_type.declaration(), (lab, name)
+@pytest.mark.parametrize("lab", lab_names())
+def test_every_registered_lab_declares_a_tuning_the_controller_is_told(lab):
+    name, _ = told(lab)
+    assert name in load_lab(lab).parameter_type.declaration(), (lab, name)
 
 
 @pytest.mark.parametrize("lab", MUJOCO_LABS)
 def test_random_members_are_their_single_runs_bit_for_bit(lab):
     nominal = load_lab(lab)
     scenario = nominal.default_scenario
-    told, values = TOLD[lab]
+    parameter, values = told(lab)
     variations = draw_variations(nominal, scenario, 3, 11)
     members = [
-        Member(overrides={told: values[k % 2]} if k else {}, plant=v.plant, initial=v.initial, seed=v.seed)
+        Member(overrides={parameter: values[k % 2]} if k else {}, plant=v.plant, initial=v.initial, seed=v.seed)
         for k, v in enumerate(variations)
     ]
     results = run_members(lab, members, scenario=scenario, keep_trajectories=True, nthread=2)
@@ -163,7 +160,8 @@ def test_a_diverging_member_is_flagged_with_the_single_runs_message():
 @pytest.mark.parametrize(
     ("kwargs", "words"),
     [
-        ({"lab": load_lab("pendulum")}, "lab must be a lab's name"),
+        ({"lab": 3.0}, "a lab must be a registered name, 'FILE.py:CLASS', 'MODULE:CLASS', a Lab subclass or a Lab"),
+        ({"lab": "pendulm"}, "unknown lab 'pendulm'; use one of dc_motor, .*, or FILE.py:CLASS"),
         ({"controller": object()}, "each member gets its own"),
         ({"nthread": -1}, "nthread must be an integer >= 0"),
         ({"chunk": 0}, "chunk must be an integer >= 1"),
@@ -174,6 +172,30 @@ def test_bad_arguments_are_refused_by_name(kwargs, words):
     arguments = {"lab": "pendulum", "members": [Member()], **kwargs}
     with pytest.raises(reglab.ReglabError, match=words):
         run_members(arguments.pop("lab"), arguments.pop("members"), **arguments)
+
+
+def test_a_lab_class_or_instance_runs_the_members_the_name_does():
+    from reglab.labs.pendulum import PendulumLab
+
+    members = [Member(seed=1), Member(overrides={"q_theta": 800.0}, seed=2)]
+    by_name = run_members("pendulum", members, params="physical", duration=1.0)
+    by_class = run_members(PendulumLab, members, params="physical", duration=1.0)
+    by_instance = run_members(PendulumLab("physical"), members, duration=1.0)
+    for results in (by_class, by_instance):
+        assert [r.metrics for r in results] == [r.metrics for r in by_name]
+    # An instance's own overrides hold for every member, under the member's own.
+    instance = run_members(PendulumLab("physical", {"m": 1.1}), members, duration=1.0)
+    named = run_members(
+        "pendulum", [Member({"m": 1.1, **m.overrides}, seed=m.seed) for m in members], params="physical", duration=1.0
+    )
+    assert [r.metrics for r in instance] == [r.metrics for r in named]
+    assert [r.member for r in instance] == members
+    lab = PendulumLab()
+    lab.scenarios["mine"] = lab.scenarios["balance"]
+    with pytest.raises(reglab.ReglabError, match=r"does not have the scenarios added .* \(mine\); make them in"):
+        run_members(lab, members)
+    with pytest.raises(reglab.ReglabError, match="pass params and overrides when the lab is given by name or class"):
+        run_members(PendulumLab(), members, params="physical")
 
 
 @pytest.mark.parametrize(
@@ -195,8 +217,12 @@ def test_the_labs_own_controllers_step_as_one_batch_and_stay_bit_for_bit(lab, sc
     used = []
     original = OneLaw.reset
     monkeypatch.setattr(OneLaw, "reset", lambda *a: used.append(a) or original(*a))
-    told, values = TOLD[lab]
-    members = [Member(seed=7), Member(overrides={told: values[0]}, seed=8), Member(overrides={told: values[1]}, seed=9)]
+    parameter, values = told(lab)
+    members = [
+        Member(seed=7),
+        Member(overrides={parameter: values[0]}, seed=8),
+        Member(overrides={parameter: values[1]}, seed=9),
+    ]
     results = run_members(lab, members, scenario=scenario, keep_trajectories=True)
     assert len(used) == 1
     for member, result in zip(members, results, strict=True):

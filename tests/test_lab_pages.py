@@ -3,36 +3,51 @@
 from __future__ import annotations
 
 import re
+from importlib.metadata import entry_points
 from pathlib import Path
 
 import pytest
 
-from reglab.model.registry import lab_names, load_lab
+from reglab.model.registry import ENTRY_POINT_GROUP, lab_class, lab_names, load_lab
 from reglab.teaching.pages import BEGIN, END, lab_tables, update_page
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = ROOT / "docs" / "labs"
 
 
-@pytest.mark.parametrize("name", lab_names())
-def test_each_lab_has_a_page_whose_tables_are_the_codes(name):
-    page = PAGES / f"{name}.md"
-    assert page.is_file(), f"no page docs/labs/{name}.md"
+def pages() -> list[tuple[str, Path]]:
+    """Each registered lab that declares a page (``Lab.page``), with the page."""
+    out = []
+    for name in lab_names():
+        cls = lab_class(name)
+        if cls.page is not None:
+            path = cls.page_path()
+            assert path is not None, f"lab {name} declares page {cls.page!r}, which is not beside its module"
+            out.append((name, path))
+    return out
+
+
+def test_each_of_reglabs_own_labs_has_a_page_in_docs_labs():
+    own = [point.name for point in entry_points(group=ENTRY_POINT_GROUP) if point.value.startswith("reglab.labs.")]
+    assert len(own) == 8
+    assert {name: path for name, path in pages() if name in own} == {name: PAGES / f"{name}.md" for name in own}
+
+
+@pytest.mark.parametrize(("name", "page"), pages())
+def test_each_lab_page_s_tables_are_the_codes(name, page):
     text = page.read_text(encoding="utf-8")
     assert text.count(BEGIN) == 1 and text.count(END) == 1
     block = text[text.index(BEGIN) : text.index(END) + len(END)]
-    assert block == lab_tables(load_lab(name)), (
-        f"docs/labs/{name}.md is stale: run python -m reglab.teaching.pages docs/labs"
-    )
+    assert block == lab_tables(load_lab(name)), f"{page} is stale: run python -m reglab.teaching.pages"
 
 
-@pytest.mark.parametrize("name", lab_names())
-def test_a_page_explains_before_it_tabulates(name):
-    text = (PAGES / f"{name}.md").read_text(encoding="utf-8")
+@pytest.mark.parametrize(("name", "page"), pages())
+def test_a_page_explains_before_it_tabulates(name, page):
+    text = page.read_text(encoding="utf-8")
     prose = text[: text.index(BEGIN)]
     assert prose.startswith("# ")
-    for heading in ("## The plant", "## Scenarios and spec", "## The thesis and reglab"):
-        assert heading in prose, f"docs/labs/{name}.md lacks {heading!r}"
+    for heading in lab_class(name).page_sections:
+        assert heading in prose, f"{page.name} lacks {heading!r}"
     # Equations in Markdown math, which renders on a code forge.
     assert "$$" in prose or "```mermaid" in prose
 

@@ -17,7 +17,7 @@ import reglab
 from reglab.cli.commands import main
 
 #: Every registered lab with a MuJoCo model (an LTI lab's linearize is its plant: tests/test_feedforward.py).
-NAMES = [name for name in reglab.model.registry.LABS if reglab.load_lab(name).model is not None]
+NAMES = [name for name in reglab.lab_names() if reglab.load_lab(name).model is not None]
 
 
 def linearize(capsys, *argv) -> dict:

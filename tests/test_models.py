@@ -62,6 +62,16 @@ def test_the_mjcf_alone_is_the_labs_default_model(name):
     assert [model.key(k).name for k in range(model.nkey)] == list(lab.operating_points)
 
 
+def test_a_checkout_reads_its_own_mjcf_files_so_an_edit_takes_effect_at_once():
+    from pathlib import Path
+
+    from reglab.model.assets import mjcf_dir
+
+    checkout = Path(__file__).resolve().parents[1] / "assets" / "mjcf"
+    assert mjcf_dir() == checkout
+    assert reglab.load_lab("tanks").plant.mjcf_path() == checkout / "tanks.xml"
+
+
 def test_the_operating_points_are_the_keyframes():
     pendulum = reglab.load_lab("pendulum")
     assert pendulum.operating_point("hanging").qpos.tolist() == [math.pi]

@@ -191,7 +191,7 @@ def test_controller_nan_midway_keeps_the_rows_before():
         ({"overrides": {"J": 0.1}}, r"J = 0.1 kg m\^2 is below m \(H/2\)\^2 = 1 kg m\^2"),
         ({"seed": -3}, "seed must be a non-negative integer"),
         ({"controller": "missing.py:Ctrl"}, "controller file 'missing.py' does not exist"),
-        ({"controller": "nocolon"}, "--controller must be FILE.py:CLASS or MODULE:CLASS"),
+        ({"controller": "nocolon"}, "a controller must be given as FILE.py:CLASS or MODULE:CLASS"),
     ],
 )
 def test_bad_input_is_refused_with_what_is_accepted(kwargs, message):

@@ -15,26 +15,15 @@ from reglab.cli.commands import main
 from reglab.model.registry import lab_names, load_lab
 from reglab.sweeps.sweep import CONFIRM_ABOVE, sweep
 
+# Every registered lab with a MuJoCo model, swept on two values of the knob its task declares.
 MUJOCO_LABS = [name for name in lab_names() if load_lab(name).model is not None]
-# Per lab, a controller or scenario parameter to sweep on a grid of two values (kept cheap: two members).
-AXIS = {
-    "pendulum": ("q_theta", 500.0, 2000.0),
-    "tanks": ("q_level", 500.0, 2000.0),
-    "dc_motor": ("kp", 12.0, 20.0),
-    "fivebar": ("Ti", 0.1, 0.2),
-    "furuta": ("q_pendulum", 80.0, 120.0),
-    "belt_drive": ("torque", 0.08, 0.12),
-    "two_masses": ("force", 8.0, 12.0),
-}
-
-
-def test_every_mujoco_lab_has_an_axis_here():
-    assert set(AXIS) == set(MUJOCO_LABS)
 
 
 @pytest.mark.parametrize("lab", MUJOCO_LABS)
 def test_the_command_sweeps_every_mujoco_lab_and_each_row_is_its_single_run(lab, capsys, tmp_path):
-    name, lo, hi = AXIS[lab]
+    tuning = load_lab(lab).task.tuning
+    assert tuning is not None, f"lab {lab} declares no tuning to sweep"
+    name, lo, hi = tuning.parameter, tuning.low, tuning.high
     out = tmp_path / "results.csv"
     assert main(["sweep", lab, "--grid", f"{name}={lo}:{hi}:2", "--out", str(out), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)

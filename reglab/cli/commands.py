@@ -463,7 +463,7 @@ def _cmd_run(args) -> int:
         if args.no_record
         else _recording(args.out)
         if args.out is not None
-        else _default_recording(args.lab, args.scenario, lab.default_scenario, args.controller)
+        else _default_recording(lab.name, args.scenario, lab.default_scenario, args.controller)
     )
     plant = _overrides(args.plant, "--plant")
     initial = {
@@ -510,10 +510,10 @@ def _cmd_compare(args) -> int:
     seed = _seed(args.seed)
     duration = _seconds(args.duration, "--duration")
     # The classes are loaded first, so a typo in the second costs no simulation of the first.
-    controllers = [None if c == DEFAULT else load_controller_class(c) for c in (args.a, args.b)]
+    controllers = [None if c == DEFAULT else load_controller_class(_controller_spec(c) or c) for c in (args.a, args.b)]
     names = [DEFAULT if c is None else c.__name__ for c in controllers]
     scenario = args.scenario if args.scenario and args.scenario != lab.default_scenario else None
-    default_out = Path("runs") / f"{args.lab}{'-' + scenario if scenario else ''}-{names[0]}-vs-{names[1]}.rrd"
+    default_out = Path("runs") / f"{lab.name}{'-' + scenario if scenario else ''}-{names[0]}-vs-{names[1]}.rrd"
     out = None if args.no_record else _recording(args.out) if args.out is not None else default_out
     result = compare(
         lab,

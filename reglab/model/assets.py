@@ -17,7 +17,7 @@ __all__ = ["mjcf_dir", "mjcf_path"]
 
 def mjcf_dir() -> Path:
     """The directory holding the labs' MJCF files."""
-    package = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parents[1]  # reglab/, this file being reglab/model/assets.py
     candidates = [package / "_assets" / "mjcf", package.parent / "assets" / "mjcf"]
     try:
         candidates.append(Path(str(importlib.resources.files("reglab") / "_assets" / "mjcf")))

@@ -22,8 +22,10 @@ raises there, with the names the lab does have.  Running a lab is :func:`reglab.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Generic, TypeVar
 
 import control
@@ -90,6 +92,11 @@ class Lab(Generic[P]):
     plant_type: ClassVar[type[PlantModel[Any]]]
     task_type: ClassVar[type[Task[Any]]]
     presentation_type: ClassVar[type[Presentation]] = Presentation
+    #: The lab's page (its physics, numbers and derivations: their one home), as a path relative to the
+    #: lab's module; None for a lab without one.
+    page: ClassVar[str | None] = None
+    #: The sections its page must have (the suite checks every registered lab's page for them).
+    page_sections: ClassVar[tuple[str, ...]] = ("## The plant", "## Scenarios and spec")
     #: Largest duration a scenario may be run for, in s (longer is refused as absurd).
     max_duration: ClassVar[float] = 1e5
     #: Largest number of control samples one run may take (memory guard).
@@ -121,6 +128,8 @@ class Lab(Generic[P]):
         shared: SharedPieces | None = None,
     ):
         self.parameter_set, self.params = self.resolve(parameter_set, overrides)  # type: ignore[assignment]
+        #: The overrides it was made with (with the class and the set, what makes this lab again).
+        self.overrides: dict[str, Any] = dict(overrides or {})
         shared = shared or SharedPieces()
         self.plant = shared.plant if shared.plant is not None else self.plant_type(self.params, self.name)
         self.task = self.task_type(self.params, self.plant)
@@ -294,6 +303,33 @@ class Lab(Generic[P]):
         for scenario in self.scenarios.values():
             self._check_scenario(scenario, known)
         self._check_variations(where)
+        self._check_tuning(where)
+
+    @classmethod
+    def page_path(cls) -> Path | None:
+        """Where :attr:`page` is (None when the lab declares none, or the file is not installed here)."""
+        if cls.page is None:
+            return None
+        path = (Path(inspect.getfile(cls)).parent / cls.page).resolve()
+        return path if path.is_file() else None
+
+    def _check_tuning(self, where: str) -> None:
+        tuning = self.task.tuning
+        if tuning is None:
+            return
+        declared = self.parameter_type.declaration()
+        if tuning.parameter not in declared:
+            raise RuntimeError(
+                f"{where}: the task's tuning names {tuning.parameter!r}, which is not a parameter; "
+                f"use one of {', '.join(declared)}"
+            )
+        if not tuning.low < tuning.high:
+            raise RuntimeError(f"{where}: the task's tuning range {tuning.low:g}:{tuning.high:g} is empty")
+        for value in (tuning.low, tuning.high):
+            try:
+                declared[tuning.parameter].parse(value)
+            except ReglabError as exc:
+                raise RuntimeError(f"{where}: the task's tuning: {exc}") from None
 
     def _check_variations(self, where: str) -> None:
         declared = self.parameter_type.declaration()

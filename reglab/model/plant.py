@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import inspect
 from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Generic, TypeVar
 
 import control
@@ -309,7 +311,8 @@ class MujocoPlantModel(PlantModel[P]):
     ``ctrlrange``); the operating points are the model's keyframes.
     """
 
-    #: The MJCF file: a name in reglab's ``assets/mjcf``, or a path (a lab of one's own, beside its module).
+    #: The MJCF file: a path relative to the module defining the plant (a lab of one's own keeps its MJCF
+    #: beside its module), else a name in reglab's ``assets/mjcf``; or an absolute path.
     mjcf: ClassVar[str]
     #: The dm_control Physics subclass naming this plant's quantities (``reglab.model.physics.Physics`` when None).
     physics_class: ClassVar[type[Physics] | None] = None
@@ -319,10 +322,20 @@ class MujocoPlantModel(PlantModel[P]):
         """Whether the model names reglab's C plugins (they are loaded before compiling)."""
         return False
 
-    def mjcf_path(self) -> Any:
-        from reglab.model.assets import mjcf_path
+    def mjcf_path(self) -> Path:
+        """Where :attr:`mjcf` is: beside the plant's module, else among reglab's assets."""
+        from reglab.model.assets import mjcf_dir
 
-        return mjcf_path(self.mjcf)
+        beside = Path(inspect.getfile(type(self))).parent / self.mjcf
+        if beside.is_file():
+            return beside
+        path = mjcf_dir() / self.mjcf
+        if path.is_file():
+            return path
+        raise ReglabError(
+            f"lab {self.lab_name}: MJCF file {self.mjcf!r} is neither beside its module ({beside.parent}) nor among "
+            f"reglab's assets ({path.parent}); put it beside the module"
+        )
 
     def build_model(self) -> mujoco.MjModel:
         """Compile the MJCF with the parameters applied by :meth:`edit_model`."""

@@ -39,7 +39,7 @@ def _candidates() -> list[Path]:
         found.append(Path(str(importlib.resources.files("reglab") / LIBRARY_NAME)))
     except (ModuleNotFoundError, TypeError):
         pass
-    found.append(Path(__file__).resolve().parent / LIBRARY_NAME)
+    found.append(Path(__file__).resolve().parents[1] / LIBRARY_NAME)  # reglab/, beside model/
     return found
 
 

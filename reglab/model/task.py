@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from reglab.model.scenario import Scenario
     from reglab.simulation.trajectory import Trajectory
 
-__all__ = ["TASK_GROUPS", "Task", "Variations", "metric"]
+__all__ = ["TASK_GROUPS", "Task", "Tuning", "Variations", "metric"]
 
 P = TypeVar("P", bound=Parameters)
 
@@ -56,6 +56,22 @@ class Variations:
     parameters: Mapping[str, float] = field(default_factory=dict)
     initial_state: Mapping[str, float] = field(default_factory=dict)
     why: str = ""
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """The knob a student turns first on this task, and a range worth trying: a parameter the controller
+    is told (a gain, a weight, a scenario's size).  ``reglab sweep`` suggests it, and the test suite
+    sweeps every registered lab along it and checks each member against its single run.
+    """
+
+    parameter: str
+    low: float
+    high: float
+
+    def grid(self, n: int = 2) -> dict[str, tuple[float, float, int]]:
+        """The axis as :func:`reglab.sweep`'s ``grid`` takes it: ``n`` values from low to high."""
+        return {self.parameter: (self.low, self.high, n)}
 
 
 def metric(unit: str | Callable[[Any], str], description: str) -> Callable[[Callable[..., float]], Any]:
@@ -88,6 +104,8 @@ class Task(Generic[P]):
     default_scenario: ClassVar[str]
     #: The spread ``reglab check`` grades controllers under (plant parameters, initial states).
     variations: ClassVar[Variations] = Variations()
+    #: The knob to turn first, and its range (:class:`Tuning`).
+    tuning: ClassVar[Tuning | None] = None
     #: Parameters of the controller group that the scenarios read.
     also_reads: ClassVar[tuple[str, ...]] = ()
     #: The metrics, by name: the methods marked with :func:`metric` (collected for each subclass).

@@ -302,7 +302,7 @@ def _picture(lab_name: str) -> Callable[[], tuple[Any, str]]:
         ax = figure.add_subplot()
         ax.imshow(image)
         ax.set_axis_off()
-        mjcf = lab.plant.mjcf  # type: ignore[attr-defined]
+        mjcf = lab.plant.mjcf
         return figure, f"The {lab_name} model ({mjcf}) at the start of its default scenario, rendered by MuJoCo."
 
     return draw

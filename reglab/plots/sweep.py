@@ -103,9 +103,5 @@ def _tick(value: Any) -> str:
 
 
 def _label(result: SweepResult, name: str) -> str:
-    from reglab.model.registry import load_lab
-
-    declared = load_lab(result.lab).parameter_type.declaration()
-    parameter = name.removeprefix("plant.")
-    unit = declared[parameter].unit if parameter in declared else ""
+    unit = next((a.unit for a in result.axes if a.name == name), "")
     return f"{name} ({unit})" if unit else name

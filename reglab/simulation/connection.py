@@ -10,18 +10,15 @@ in the hot loop.
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import inspect
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from reglab.errors import ReglabError, code_location
+from reglab.imports import load_class, only_class
 from reglab.model.lab import Lab
 from reglab.model.ports import Ports
 from reglab.model.scenario import Scenario
@@ -40,68 +37,12 @@ __all__ = [
 
 def load_controller_class(spec: str) -> type:
     """The class named by ``"path/to/file.py:ClassName"`` or ``"package.module:ClassName"``."""
-    where, sep, class_name = spec.rpartition(":")
-    if not sep or not where or not class_name:
-        raise ReglabError(f"--controller must be FILE.py:CLASS or MODULE:CLASS; got {spec!r}")
-    path = Path(where)
-    if where.endswith(".py") or path.exists() or "/" in where:
-        module = _import_file(path, where)
-        label = f"controller file {where!r}"
-    else:
-        try:
-            module = importlib.import_module(where)
-        except ImportError as exc:
-            raise ReglabError(
-                f"controller module {where!r} does not import ({exc}); give FILE.py:CLASS or an importable "
-                "MODULE:CLASS such as reglab.controllers:PID"
-            ) from None
-        label = f"controller module {where!r}"
-    cls = getattr(module, class_name, None)
-    if cls is None:
-        classes = [n for n, v in vars(module).items() if inspect.isclass(v) and v.__module__ == module.__name__]
-        raise ReglabError(f"{label} has no class {class_name!r}; it defines {', '.join(classes) or 'none'}")
-    if not inspect.isclass(cls):
-        raise ReglabError(f"{class_name!r} in {label} is not a class")
-    return cls
+    return load_class(spec, "controller")
 
 
 def only_controller_class(path_text: str) -> str:
     """The name of the one controller class (a class with ``step``) the file defines; a ReglabError otherwise."""
-    module = _import_file(Path(path_text), path_text)
-    classes = [
-        name
-        for name, value in vars(module).items()
-        if inspect.isclass(value) and value.__module__ == module.__name__ and callable(getattr(value, "step", None))
-    ]
-    if len(classes) != 1:
-        found = ", ".join(classes) or "none"
-        raise ReglabError(
-            f"controller file {path_text!r} defines {len(classes)} controller classes ({found}); "
-            "name the one to use: FILE.py:CLASS"
-        )
-    return classes[0]
-
-
-def _import_file(path: Path, text: str) -> Any:
-    if not path.is_file():
-        raise ReglabError(f"controller file {text!r} does not exist")
-    module_name = f"_reglab_controller_{abs(hash(str(path.resolve())))}"
-    module_spec = importlib.util.spec_from_file_location(module_name, path)
-    if module_spec is None or module_spec.loader is None:
-        raise ReglabError(f"controller file {text!r} is not a Python file")
-    module = importlib.util.module_from_spec(module_spec)
-    sys.modules[module_name] = module
-    sys.path.insert(0, str(path.resolve().parent))
-    try:
-        module_spec.loader.exec_module(module)
-    except (Exception, SystemExit) as exc:
-        where = f" (line {exc.lineno})" if isinstance(exc, SyntaxError) else code_location(exc)
-        raise ReglabError(f"controller file {text!r} failed to import: {type(exc).__name__}: {exc}{where}").caused_by(
-            exc
-        ) from None
-    finally:
-        sys.path.pop(0)
-    return module
+    return only_class(path_text, "controller", lambda cls: callable(getattr(cls, "step", None)))
 
 
 def make_controller(lab: Lab, controller: Any, scenario: Scenario) -> Any:

@@ -29,6 +29,7 @@ import numpy as np
 
 from reglab.errors import ControllerError, DivergenceError, ReglabError
 from reglab.model.lab import Lab
+from reglab.model.registry import LabLike, lab_recipe
 from reglab.model.spec import SpecRow
 from reglab.simulation.loop import FLUSH_EVERY, ClosedLoop, ControllerSide, EachMember, MemberRun, OneLaw
 from reglab.simulation.memo import design_memo
@@ -230,7 +231,7 @@ def simulate_setups(
 
 @with_one_blas_thread
 def run_members(
-    lab: str,
+    lab: LabLike,
     members: Sequence[Member],
     *,
     scenario: str | None = None,
@@ -246,8 +247,9 @@ def run_members(
 
     Parameters
     ----------
-    lab : str
-        The lab's name.
+    lab : str, Lab subclass or Lab
+        The lab (as for :func:`reglab.run`); an instance stands for its class, parameter set and
+        overrides, from which each member's lab is made with the member's own values.
     members : sequence of Member
         What each run sets (parameters, true plant, initial states, seed).
     scenario, params, duration
@@ -270,8 +272,7 @@ def run_members(
         Members whose setup is refused (a parameter out of its range, a design that fails) have
         ``error`` set, as do members that diverge or whose controller fails.
     """
-    if not isinstance(lab, str):
-        raise ReglabError(f"lab must be a lab's name (str); got {type(lab).__name__}")
+    recipe = lab_recipe(lab, params, None)
     if controller is not None and not isinstance(controller, str | type):
         raise ReglabError(
             "controller must be None, 'file.py:Class', 'module:Class' or a class, so that each member gets its "
@@ -286,12 +287,23 @@ def run_members(
             raise ReglabError(f"members must be reglab.simulation.engine.Member objects; got {type(m).__name__}")
     with design_memo():
         return _run_members(
-            lab, members, scenario, params, controller, duration, nthread, chunk, keep_trajectories, progress
+            recipe.cls,
+            recipe.overrides,
+            members,
+            scenario,
+            recipe.parameter_set,
+            controller,
+            duration,
+            nthread,
+            chunk,
+            keep_trajectories,
+            progress,
         )
 
 
 def _run_members(
-    lab: str,
+    lab: type[Lab],
+    base: Mapping[str, Any],
     members: list[Member],
     scenario: str | None,
     params: str | None,
@@ -303,7 +315,7 @@ def _run_members(
     progress: bool,
 ) -> list[MemberResult]:
     results: list[MemberResult | None] = [None] * len(members)
-    meter = MemberProgress(f"{lab} members", len(members), progress)
+    meter = MemberProgress(f"{lab.name} members", len(members), progress)
     prepared: list[tuple[int, RunSetup]] = []
     cache = SetupCache()
     for index, member in enumerate(members):
@@ -312,7 +324,7 @@ def _run_members(
                 lab,
                 scenario,
                 params,
-                dict(member.overrides),
+                {**base, **member.overrides},
                 member.seed,
                 duration,
                 controller,

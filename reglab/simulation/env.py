@@ -31,6 +31,7 @@ from dm_env import specs
 import reglab.model.physics  # noqa: F401  (chooses dm_control's render backend before dm_control loads)
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
+from reglab.model.registry import LabLike
 from reglab.model.scenario import Episode, Scenario
 from reglab.simulation.connection import Connection, sample_steps
 
@@ -139,7 +140,7 @@ class LabEnvironment(dm_env.Environment):
 
 
 def make_environment(
-    lab: str | Lab,
+    lab: LabLike,
     scenario: str | None = None,
     *,
     params: str | None = None,

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 from reglab.controllers.base import as_jsonable
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab, SharedPieces
+from reglab.model.registry import LabLike, as_lab, check_overrides, lab_class
 from reglab.model.scenario import Episode, Scenario
 from reglab.model.spec import SpecRow, json_number
 from reglab.simulation.connection import Connection, connect, design_report, make_controller
@@ -299,7 +300,7 @@ def _frozen(values: Mapping[str, Any] | None) -> tuple[tuple[str, str], ...]:
 
 
 def prepare(
-    lab: str | Lab,
+    lab: LabLike,
     scenario: str | None = None,
     params: str | None = None,
     overrides: Mapping[str, Any] | None = None,
@@ -312,12 +313,17 @@ def prepare(
 ) -> RunSetup:
     """Everything :func:`run` makes and checks before it simulates (its arguments, its errors).
 
-    With a ``cache`` (and a lab given by name), labs and the lab's own controllers are reused across
-    calls (:class:`SetupCache`).
+    With a ``cache`` (and a lab given by name or class), labs and the lab's own controllers are reused
+    across calls (:class:`SetupCache`).
     """
-    from reglab.model.registry import as_lab
-
-    key = (lab, params, _frozen(overrides)) if cache is not None and isinstance(lab, str) else None
+    if cache is None or isinstance(lab, Lab):
+        nominal = as_lab(lab, params, overrides)
+        key = None
+    else:
+        check_overrides(overrides)
+        cls = lab_class(lab)
+        key = (cls, params, _frozen(overrides))
+        nominal = cache.get(("lab", key), lambda: cache.lab(cls, params, overrides))
 
     def kept(what: tuple[Any, ...], make: Callable[[], Any]) -> Any:
         """``make()``, or with a cache its result for ``what`` of this lab and these parameters."""
@@ -326,13 +332,6 @@ def prepare(
     def made(cls: type[Lab], parameter_set: str | None, values: Mapping[str, Any] | None) -> Lab:
         return cls(parameter_set, values) if cache is None else cache.lab(cls, parameter_set, values)
 
-    if isinstance(lab, str) and cache is not None:
-        from reglab.model.registry import check_overrides, lab_class
-
-        check_overrides(overrides)
-        nominal = kept(("lab",), lambda: made(lab_class(lab), params, overrides))
-    else:
-        nominal = kept(("lab",), lambda: as_lab(lab, params, overrides))
     seed = check_seed(seed)
     scen = nominal.scenario(scenario)
     for what, given in (("plant", plant), ("initial", initial)):
@@ -369,7 +368,7 @@ def _connected(
 
 @with_one_blas_thread
 def run(
-    lab: str | Lab,
+    lab: LabLike,
     scenario: str | None = None,
     *,
     params: str | None = None,
@@ -387,8 +386,9 @@ def run(
 
     Parameters
     ----------
-    lab : str or Lab
-        A lab name (``"pendulum"``) or an instance (then ``params`` and ``overrides`` must be omitted).
+    lab : str, Lab subclass or Lab
+        A registered lab's name (``"pendulum"``), ``"FILE.py:CLASS"``, a Lab subclass, or an instance
+        (then ``params`` and ``overrides`` must be omitted).
     scenario : str, optional
         Scenario name; the lab's default when omitted.
     params : str, optional

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from reglab.errors import ReglabError
+from reglab.model.registry import LabLike
 from reglab.simulation.engine import Member, MemberProgress, MemberResult, run_members
 from reglab.threads import with_one_blas_thread
 from reglab.validation import seed as check_seed
@@ -63,6 +64,7 @@ class Axis:
     name: str
     values: tuple[float | str, ...]
     kind: str = "grid"
+    unit: str = ""  #: the parameter's unit
 
     @property
     def parameter(self) -> str:
@@ -172,7 +174,7 @@ def _axes(
             values = tuple(float(v) for v in np.linspace(lo, hi, int(n)))
         for v in values:
             item.parse(v)  # out of the accepted range: refused now, naming the range
-        axes.append(Axis(name, values))
+        axes.append(Axis(name, values, unit=item.unit))
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED]))
     for name, spec in random.items():
         item = info(name)
@@ -187,7 +189,7 @@ def _axes(
         for v in (lo, hi):
             item.parse(v)
         assert samples is not None
-        axes.append(Axis(name, tuple(float(v) for v in rng.uniform(lo, hi, samples)), "random"))
+        axes.append(Axis(name, tuple(float(v) for v in rng.uniform(lo, hi, samples)), "random", item.unit))
     combinations = 1
     for axis in axes:
         if axis.kind == "grid":
@@ -407,7 +409,7 @@ def run_chunk(job: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 @with_one_blas_thread
 def sweep(
-    lab: str,
+    lab: LabLike,
     *,
     scenario: str | None = None,
     params: str | None = None,
@@ -430,8 +432,9 @@ def sweep(
 
     Parameters
     ----------
-    lab : str
-        The lab's name.
+    lab : str, Lab subclass or Lab
+        The lab, as for :func:`reglab.run`.  An instance stands for its class, parameter set and
+        overrides: each member's lab is made from those and the member's values.
     scenario, params, duration, controller
         As for :func:`reglab.run`, the same for every member (a controller as a class or
         ``"FILE.py:CLASS"``, so that each member makes its own).
@@ -466,10 +469,8 @@ def sweep(
     -------
     SweepResult
     """
-    from reglab.model.registry import as_lab
+    from reglab.model.registry import lab_recipe
 
-    if not isinstance(lab, str):
-        raise ReglabError(f"lab must be a lab's name (str); got {type(lab).__name__}")
     if getattr(multiprocessing.current_process(), "_inheriting", False):
         # This process is a worker importing the user's script (a spawned worker imports __main__ first),
         # and the script sweeps at import: the sweep would start again in every worker, and their workers.
@@ -482,10 +483,14 @@ def sweep(
     seed = check_seed(seed)
     if address is not None and executor != "ray":
         raise ReglabError("address is a Ray cluster's: give it with executor 'ray'")
-    base = as_lab(lab, params, overrides)
+    recipe = lab_recipe(lab, params, overrides)
+    params = recipe.parameter_set
+    # Workers (processes, Ray) make the lab from text they can import; in this process, the class itself.
+    sent = recipe.cls if workers == 1 and executor == "local" else recipe.portable("a sweep")
+    base = recipe.cls(params, recipe.overrides)
     scen = base.scenario(scenario)
     axes, combinations = _axes(base, grid, random, samples, seed)
-    fixed = dict(overrides or {})
+    fixed = dict(recipe.overrides)
     for a in axes:
         if a.parameter in fixed and not a.plant_only:
             raise ReglabError(f"parameter {a.parameter} is both fixed (--set) and swept; give it one way")
@@ -506,7 +511,7 @@ def sweep(
     for part in chunks:
         jobs.append(
             {
-                "lab": lab,
+                "lab": sent,
                 "scenario": scen.name,
                 "params": params,
                 "controller": controller,
@@ -557,7 +562,7 @@ def sweep(
         for r in scen.spec.requirements
     ]
     return SweepResult(
-        lab=lab,
+        lab=base.name,
         scenario=scen.name,
         axes=axes,
         rows=rows,

@@ -24,6 +24,7 @@ import numpy as np
 
 from reglab.errors import ControllerError, DivergenceError, ReglabError
 from reglab.model.lab import Lab, Variations
+from reglab.model.registry import LabLike, lab_reference
 from reglab.threads import with_one_blas_thread
 from reglab.validation import number
 from reglab.validation import seed as as_seed
@@ -129,6 +130,8 @@ class CheckResult:
     variations: list[Variation]
     outcomes: list[dict[str, Any]]
     rows: list[RowSummary]
+    #: The lab as the command line names it (a registered name, or FILE.py:CLASS).
+    lab_spec: str | None = None
 
     @property
     def pass_fraction(self) -> float:
@@ -155,7 +158,7 @@ class CheckResult:
         return int(failed[0]["index"]) if failed else None
 
     def reproduce(self, index: int) -> str:
-        return self.variations[index].command(self.lab, self.task, self.controller_spec)
+        return self.variations[index].command(self.lab_spec or self.lab, self.task, self.controller_spec)
 
     def table(self) -> str:
         n = len(self.variations)
@@ -195,26 +198,28 @@ class CheckResult:
 
 
 def _outcomes(
-    nominal: Lab, task: str, controller: Any, draws: list[Variation], progress: bool, by_name: bool
+    nominal: Lab, task: str, controller: Any, draws: list[Variation], progress: bool, by_class: bool
 ) -> list[Any]:
     """Each variation's ``(controller name, passed, metrics, spec rows)``, or the error that stopped it.
 
     On the lock-step engine (:mod:`reglab.simulation.engine`: every variation is bit for bit its single run) when
-    the lab, given by name, has a MuJoCo model and the controller is the lab's own, a class or
+    the lab, given by name or class, has a MuJoCo model and the controller is the lab's own, a class or
     ``FILE:CLASS``; one run after another for an instance (it is one object: it cannot be in every
     variation at once), a lab given as an object (it may be more than its parameters) or an LTI lab.
     An error that is not the variation's own (a controller that cannot be made) is raised.
     """
     from reglab.simulation.run import run
 
-    if by_name and nominal.model is not None and (controller is None or isinstance(controller, str | type)):
+    if by_class and nominal.model is not None and (controller is None or isinstance(controller, str | type)):
         from reglab.simulation.engine import Member, run_members
 
         if progress:
             print(f"reglab: check {nominal.name}/{task}: {len(draws)} variations in lock-step", file=sys.stderr)
         told = nominal.params.as_dict()
         members = [Member(overrides=told, plant=v.plant, initial=v.initial, seed=v.seed) for v in draws]
-        results = run_members(nominal.name, members, scenario=task, params=nominal.parameter_set, controller=controller)
+        results = run_members(
+            type(nominal), members, scenario=task, params=nominal.parameter_set, controller=controller
+        )
         out: list[Any] = []
         for r in results:
             if r.error is None:
@@ -239,7 +244,7 @@ def _outcomes(
 
 @with_one_blas_thread
 def check(
-    lab: str | Lab,
+    lab: LabLike,
     controller: Any = None,
     *,
     task: str | None = None,
@@ -253,8 +258,8 @@ def check(
 
     Parameters
     ----------
-    lab : str or Lab
-        The lab, by name or as an instance (its parameters are the nominal ones the controller knows).
+    lab : str, Lab subclass or Lab
+        The lab, as for :func:`reglab.run` (its parameters are the nominal ones the controller knows).
     controller : None, str, class or object
         As for :func:`reglab.run`; an instance is reset before each variation.
     task : str, optional
@@ -280,7 +285,7 @@ def check(
     outcomes: list[dict[str, Any]] = []
     values: dict[str, list[tuple[float, int, bool]]] = {r.metric: [] for r in scenario.spec}
     name = "default"
-    results = _outcomes(nominal, scenario.name, controller, draws, progress, isinstance(lab, str))
+    results = _outcomes(nominal, scenario.name, controller, draws, progress, not isinstance(lab, Lab))
     for v, outcome in zip(draws, results, strict=True):
         if isinstance(outcome, ReglabError):
             outcomes.append({"index": v.index, "seed": v.seed, "passed": False, "error": str(outcome), "metrics": {}})
@@ -314,4 +319,7 @@ def check(
         )
     if controller is not None and not isinstance(controller, str):
         name = getattr(controller, "__name__", type(controller).__name__)
-    return CheckResult(nominal.name, scenario.name, name, spec_text, check_seed, threshold, draws, outcomes, rows)
+    lab_spec = lab if isinstance(lab, str) else lab_reference(type(nominal))
+    return CheckResult(
+        nominal.name, scenario.name, name, spec_text, check_seed, threshold, draws, outcomes, rows, lab_spec
+    )

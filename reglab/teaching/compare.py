@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from reglab.model.lab import Lab
+from reglab.model.registry import LabLike
 from reglab.simulation.run import RunResult, run
 from reglab.validation import seed as check_seed
 
@@ -85,7 +85,7 @@ def _controller(which: Any) -> Any:
 
 
 def compare(
-    lab: str | Lab[Any],
+    lab: LabLike,
     first: Any,
     second: Any,
     *,
@@ -101,8 +101,8 @@ def compare(
 
     Parameters
     ----------
-    lab : str or Lab
-        The lab's name, or an instance (then ``params`` and ``overrides`` must be omitted).
+    lab : str, Lab subclass or Lab
+        The lab, as for :func:`reglab.run` (an instance: then ``params`` and ``overrides`` must be omitted).
     first, second : str, class or object
         ``"default"`` for the lab's own controller, or what :func:`reglab.run` takes as ``controller``.
     scenario, params, overrides, seed, duration

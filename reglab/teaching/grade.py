@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from reglab.errors import ReglabError
+from reglab.model.registry import LabLike
 from reglab.validation import number
 
 __all__ = ["Grade", "grade", "grades_path", "write_grades"]
@@ -65,6 +66,7 @@ def _limit_memory(megabytes: float) -> Any:
 
 def _grade_one(
     lab: str,
+    parameter_set: str | None,
     path: Path,
     *,
     task: str | None,
@@ -77,8 +79,11 @@ def _grade_one(
     target = f"{path}:{class_name}" if class_name else str(path)
     command = [sys.executable, "-m", "reglab", "check", lab, target, "--variations", str(variations)]
     command += ["--seed", str(seed), "--json"] + (["--task", task] if task else [])
+    command += ["--params", parameter_set] if parameter_set is not None else []
     start = time.perf_counter()
-    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    # The child imports what this process imports (a lab of one's own given as MODULE:CLASS, say).
+    imports = os.pathsep.join(p for p in sys.path if p)
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1", "PYTHONPATH": imports}
     task_name = task or ""
     try:
         done = subprocess.run(
@@ -118,7 +123,7 @@ def _grade_one(
 
 
 def grade(
-    lab: str,
+    lab: LabLike,
     submissions: str | Path,
     *,
     task: str | None = None,
@@ -133,8 +138,9 @@ def grade(
 
     Parameters
     ----------
-    lab : str
-        The lab.
+    lab : str, Lab subclass or Lab
+        The lab, as for :func:`reglab.run`; each submission's process makes it again (an instance: from
+        its class and parameter set, so it may carry no overrides).
     submissions : path
         A folder of submissions, one ``.py`` file each (the one controller class it defines is graded,
         or ``class_name``).
@@ -145,9 +151,17 @@ def grade(
     memory : float
         The address space one submission may use, MB.
     """
-    from reglab.model.registry import load_lab
+    from reglab.model.registry import lab_recipe
 
-    task = load_lab(lab).scenario(task).name  # an unknown lab or task is refused before anything runs
+    recipe = lab_recipe(lab, None, None)
+    if recipe.overrides:
+        raise ReglabError(
+            "grade makes the lab again in each submission's process from its class and parameter set; this lab "
+            f"has overrides ({', '.join(recipe.overrides)}): give them as a parameter set of the lab"
+        )
+    reference = recipe.portable("grade")
+    # An unknown lab or task is refused before anything runs.
+    task = recipe.cls(recipe.parameter_set).scenario(task).name
     folder = Path(submissions)
     if not folder.is_dir():
         raise ReglabError(f"submissions folder {str(folder)!r} does not exist or is not a folder")
@@ -159,7 +173,8 @@ def grade(
     grades = []
     for k, path in enumerate(files):
         result = _grade_one(
-            lab,
+            str(reference),
+            recipe.parameter_set,
             path.resolve(),
             task=task,
             class_name=class_name,

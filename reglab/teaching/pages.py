@@ -1,13 +1,14 @@
 """A lab's reference tables, generated from its code: for ``reglab list`` and the lab pages.
 
-The lab pages (``docs/labs/<lab>.md``) are written by hand, except the block between the markers
-``<!-- reglab:tables:begin -->`` and ``<!-- reglab:tables:end -->``: ports, parameters, parameter sets,
-scenarios with their spec, operating points.  That block is what :func:`lab_tables` returns for the lab,
-so it cannot drift from the code: ``tests/test_lab_pages.py`` compares them, and
+A lab's page (:attr:`reglab.Lab.page`; reglab's own are ``docs/labs/<lab>.md``) is written by hand,
+except the block between the markers ``<!-- reglab:tables:begin -->`` and ``<!-- reglab:tables:end -->``:
+ports, parameters, parameter sets, scenarios with their spec, operating points.  That block is what
+:func:`lab_tables` returns for the lab, so it cannot drift from the code: ``tests/test_lab_pages.py`` compares them, and
 
-    python -m reglab.teaching.pages docs/labs
+    python -m reglab.teaching.pages [LAB ...]
 
-rewrites every page's block after a change.
+rewrites the block of every registered lab's page (or of the labs named: a name or FILE.py:CLASS)
+after a change.
 """
 
 from __future__ import annotations
@@ -22,9 +23,7 @@ from reglab.model.lab import Lab
 
 __all__ = ["BEGIN", "END", "describe", "lab_tables", "update_page"]
 
-BEGIN = (
-    "<!-- reglab:tables:begin (generated from the code by `python -m reglab.teaching.pages docs/labs`; do not edit) -->"
-)
+BEGIN = "<!-- reglab:tables:begin (generated from the code by `python -m reglab.teaching.pages`; do not edit) -->"
 END = "<!-- reglab:tables:end -->"
 _BLOCK = re.compile(re.escape(BEGIN.split(" (")[0]) + r".*?" + re.escape(END), re.S)
 
@@ -157,16 +156,19 @@ def update_page(path: str | Path, lab: Lab[Any]) -> bool:
 
 
 def main(argv: list[str]) -> int:
-    from reglab.model.registry import lab_names, load_lab
+    """Rewrite the tables of every registered lab's page (``Lab.page``), or of the labs named."""
+    from reglab.model.registry import lab_class, lab_names, load_lab
 
-    folder = Path(argv[0] if argv else "docs/labs")
-    for name in lab_names():
-        page = folder / f"{name}.md"
-        if page.exists():
-            changed = update_page(page, load_lab(name))
-            print(f"{page}: {'updated' if changed else 'up to date'}")
+    for name in argv or lab_names():
+        cls = lab_class(name)
+        page = cls.page_path()
+        if cls.page is None:
+            print(f"lab {cls.name}: declares no page (Lab.page)")
+        elif page is None:
+            print(f"lab {cls.name}: its page {cls.page} is missing (write it with the two markers, then run again)")
         else:
-            print(f"{page}: missing (write the page with the two markers, then run this again)")
+            changed = update_page(page, load_lab(cls))
+            print(f"{page}: {'updated' if changed else 'up to date'}")
     return 0
 
 
