@@ -11,6 +11,8 @@ if __name__ != "reglab.analysis":
     # An editable install puts the checkout on sys.path (for editors); the folder is not a package of its own.
     raise ImportError(f"this folder is the package reglab.analysis: `import reglab.analysis`, not `import {__name__}`")
 
+from reglab.analysis.bode import bode_figure
+from reglab.analysis.constraints import soft_constraint_modes
 from reglab.analysis.design import (
     KalmanDesign,
     LQDesign,
@@ -37,15 +39,9 @@ from reglab.analysis.metrics import (
     step_info,
 )
 from reglab.analysis.realization import observable_canonical_form
-from reglab.analysis.report import (
-    LinearReport,
-    bode_figure,
-    invariant_zeros,
-    linear_report,
-    minimal_realization,
-    soft_constraint_modes,
-)
+from reglab.analysis.report import LinearReport, linear_report
 from reglab.analysis.riccati import RiccatiError, care_residual, is_detectable, is_stabilizable, solve_are
+from reglab.analysis.structure import invariant_zeros, minimal_realization
 
 from reglab.errors import ReglabError
 

@@ -1,4 +1,14 @@
-"""Realizations: a transfer function as a state-space model that never differentiates its input."""
+"""Realizations: a transfer function as a state-space model that never differentiates its input.
+
+:func:`observable_canonical_form` places the coefficients in the matrices exactly, where
+python-control's ``observable_form(tf2ss(num, den))`` recomputes them (A from the eigenvalues of
+``tf2ss``'s A, B through the observability matrices): the same form, off by up to about 2e-14
+relative for the labs' transfer functions, enough to change results' last bits.  And it needs an
+observable realization to start from: for a pole-zero pair that cancels (``num = [1, 1]``,
+``den = [1, 3, 2]``) ``tf2ss`` without slycot keeps both states, and ``observable_form`` raises
+``ValueError`` (transformation matrix singular), while ours returns the 2-state observable form, its
+cancelled mode (here s = -1) uncontrollable.
+"""
 
 from __future__ import annotations
 

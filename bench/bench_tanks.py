@@ -1,7 +1,7 @@
 """The four-tank process over 1000 s: reglab (MuJoCo + the C plugin) against python-control.
 
 Both do the same job the way their users would, in one process, and each is
-scored against a tight-tolerance reference (scipy's DOP853 at rtol = 1e-12):
+scored against a tight-tolerance solution (scipy's DOP853 at rtol = 1e-12):
 
 (a) open loop, constant pumps: MuJoCo's RK4 stepping the plugin, against
     ``control.nlsys`` + ``control.input_output_response`` (solve_ivp) with its
@@ -53,7 +53,7 @@ def open_loop(repeat: int) -> None:
     x_start = 0.5 * lab.x0
     f = tank_dynamics(p)
     t_eval = np.arange(1.0, T_END + 1.0)
-    reference = scipy.integrate.solve_ivp(
+    exact = scipy.integrate.solve_ivp(
         lambda t, x: f(t, x, u), (0, T_END), x_start, t_eval=t_eval, method="DOP853", rtol=1e-12, atol=1e-14
     ).y.T
 
@@ -70,7 +70,7 @@ def open_loop(repeat: int) -> None:
         return out
 
     t_mj, levels_mj = best_of(repeat, lambda: mujoco_run(1.0))
-    error_mj = np.abs(levels_mj - reference).max()
+    error_mj = np.abs(levels_mj - exact).max()
     lab.model.opt.timestep = lab.params.timestep
 
     plant = control.nlsys(f, None, inputs=2, outputs=4, states=4, name="tanks")
@@ -86,11 +86,11 @@ def open_loop(repeat: int) -> None:
     # The loosest tolerance at which python-control is as accurate as MuJoCo (matched accuracy).
     chosen = None
     for rtol in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
-        if np.abs(pc_run(rtol) - reference).max() <= error_mj:
+        if np.abs(pc_run(rtol) - exact).max() <= error_mj:
             chosen = rtol
             break
     t_pc, levels_pc = best_of(repeat, lambda: pc_run(chosen))
-    error_pc = np.abs(levels_pc - reference).max()
+    error_pc = np.abs(levels_pc - exact).max()
     print(
         f"(a) open loop, 1000 s: reglab (MuJoCo RK4, dt = 1 s) {t_mj * 1e3:7.2f} ms, error {error_mj:.1e} m | "
         f"python-control (solve_ivp RK45, rtol = {chosen:g}) {t_pc * 1e3:7.2f} ms, error {error_pc:.1e} m | "
@@ -148,17 +148,17 @@ def closed_loop(repeat: int, start: str) -> None:
             lambda t, z: f(t, z, u), (t0, t0 + ts), x, method="DOP853", rtol=1e-12, atol=1e-14
         ).y[:, -1]
 
-    reference = sample_by_sample(tight)
-    error_lab = np.abs(traj.values("state") - reference).max()
+    exact = sample_by_sample(tight)
+    error_lab = np.abs(traj.values("state") - exact).max()
     # python-control at the loosest tolerance that is at least as accurate as reglab (it cannot be made less
     # accurate than about 1e-5 m here: each 1 s sample is a fresh solve_ivp call with its own first steps).
     chosen = 1e-9
     for rtol in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
-        if np.abs(sample_by_sample(pc_step(rtol)) - reference).max() <= error_lab:
+        if np.abs(sample_by_sample(pc_step(rtol)) - exact).max() <= error_lab:
             chosen = rtol
             break
     t_pc, levels_pc = best_of(repeat, lambda: sample_by_sample(pc_step(chosen)))
-    error_pc = np.abs(levels_pc - reference).max()
+    error_pc = np.abs(levels_pc - exact).max()
     print(
         f"(b) closed loop from {start}, 1000 s at Ts = {ts:g} s: reglab.run {t_lab * 1e3:6.1f} ms, error "
         f"{error_lab:.1e} m | python-control sample by sample (rtol = {chosen:g}) {t_pc * 1e3:6.1f} ms, error "
@@ -169,7 +169,7 @@ def closed_loop(repeat: int, start: str) -> None:
         fine = TanksLab("thesis", {"timestep": dt})
         fine.scenarios[scenario.name] = scenario
         t_fine, fine_result = best_of(repeat, lambda fine=fine: reglab.run(fine, scenario.name, duration=T_END, seed=0))
-        error_fine = np.abs(fine_result.trajectory.values("state") - reference).max()
+        error_fine = np.abs(fine_result.trajectory.values("state") - exact).max()
         if error_fine <= error_pc:
             break
     print(

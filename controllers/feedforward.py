@@ -6,6 +6,7 @@ Each block is a continuous state-space model run by :class:`SampledBlock` at the
 sample time: zero-order hold, exact for Gm and Ff (their input, a piecewise-constant reference, is
 held between samples) and a first-order accurate emulation of F (whose input, the error, is not).
 No block ever differentiates its input: a biproper Ff passes a step through its direct term.
+Lab 2's blocks, why they work and what they measure: docs/labs/feedforward.md.
 """
 
 from __future__ import annotations
@@ -74,7 +75,8 @@ class ReferenceFeedforward(ControllerBase):
         Use Gm and Ff (True) or the PID alone (False).
     input_limits : (float, float)
         The plant input is clamped to them.  F's integrator has no anti-windup: keep the limits
-        above what the loop needs (10 per unit step, Ff's direct term).
+        above what the loop needs (a reference step passes at once through Ff's direct term, or F's
+        for the PID alone).
     """
 
     sample_time: float

@@ -19,7 +19,9 @@ system directly:
   intensity that sampled noise does not have.
 
 The continuous design of the thesis (``L`` from (3.8)-(3.9)) is reported in
-``design`` beside the discrete one, for comparison.
+``design`` beside the discrete one, for comparison; what the two give for the
+labs that use this controller, and the thesis's published gains:
+docs/labs/pendulum.md and docs/labs/tanks.md.
 
 Each sample does: measurement update ``xhat = xpred + M (y - y0 - C xpred)``,
 control ``u = u0 - L xhat + Lr (r - r0)`` clamped to the input limits, then

@@ -39,9 +39,8 @@ and their roles, with two changes:
   measured from hanging at rest, is conserved while the input is off (both E
   and H are), is zero hanging at rest, and equals ``Er = 2 m g l`` with the
   pendulum at rest upright; the pendulum can reach the top exactly when
-  ``E_available >= Er``.  For an arm whose friction stops it within a swing
-  (the QUBE-Servo 2's motor and bearing slow its arm with a time constant of
-  0.3 s, half the pendulum's period) the arm cannot store
+  ``E_available >= Er``.  For an arm whose friction takes its momentum
+  within about a swing (the Furuta lab's QUBE-Servo 2) the arm cannot store
   momentum, and the right energy is the pendulum's own in the arm's frame,
   ``J_B x4^2 / 2 + m g l (1 + cos x2)`` (``measure="pendulum"``; Åström and
   Furuta, "Swinging up a pendulum by energy control", Automatica 36, 2000).
@@ -63,6 +62,9 @@ a pendulum that passes the top too fast cannot be caught, and waiting would
 never end.
 
 ``EnergySwingUp(..., literal=True)`` runs the literal reading, for comparison.
+
+The Furuta lab's values of the parameters, its two parameter sets' numbers
+and what the literal reading does on them: docs/labs/furuta.md.
 """
 
 from __future__ import annotations

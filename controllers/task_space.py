@@ -18,14 +18,12 @@ links 1 and 2, then the tip; m) and the tip reference ``r = [x_ref, y_ref]``
 * :class:`JacobianTaskSpacePID` inverts the exact Jacobian ``J = d(x3, y3) /
   d(v1, v2)`` of the closed chain (:func:`closed_chain_jacobian`).
 
-How they relate (derived in :func:`closed_chain_jacobian`, checked in
-``tests/test_fivebar.py``): for driven links hinged at a common base, ``J =
-K1 H`` exactly, with the scalar ``K1 = rho^2 / (rho^2 + L2^2 - L1^2)`` where
-rho is the tip's distance from the base.  The thesis's H is thus "the tip
-motion per angle, up to a gain K1" as it says, but its K1 is constant only
-when ``L1 = L2`` (then ``K1 = 1`` and the two controllers are the same); in
-general ``H^-1 = K1 J^-1``, so the thesis controller is the Jacobian
-controller with the configuration-dependent gain ``K1 K2``.
+How they relate (derived in :func:`closed_chain_jacobian`): for driven links
+hinged at a common base, ``J = K1 H`` exactly, with the scalar ``K1 = rho^2 /
+(rho^2 + L2^2 - L1^2)`` (rho the tip's distance from the base), so ``H^-1 =
+K1 J^-1`` and the thesis controller is the Jacobian controller with the
+configuration-dependent gain ``K1 K2``.  What K1 is on the lab's arms, and
+what that says about the thesis's argument: docs/labs/fivebar.md.
 
 Through ``J^-1`` the controller has a plain meaning: ``J^-1 e`` is the
 driven-angle change that removes the tip error e to first order, so the

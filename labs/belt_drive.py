@@ -1,57 +1,20 @@
 """Modelling illustration (thesis 2.3, eq. 2.5): the belt transmission, an index-2 DAE, in MuJoCo.
 
-Two wheels coupled by a belt that does not slip (``assets/mjcf/belt_drive.xml``)::
+:class:`BeltDrivePlant` edits ``assets/mjcf/belt_drive.xml`` to the
+parameters (:class:`BeltDriveParameters`, set ``default``): two wheels on
+hinges, the belt a joint equality constraint ``theta2 = (r1/r2) theta1`` that
+MuJoCo solves as a soft constraint.  The plant also gives the thesis's reduced
+ODE (:attr:`BeltDrivePlant.effective_inertia`,
+:meth:`BeltDrivePlant.reduced_belt_force`) and the soft constraint's
+predicted behaviour (:meth:`BeltDrivePlant.soft_constraint`,
+:meth:`BeltDrivePlant.steady_slip`); its derived signals put the reduced
+ODE's theta1, the slip and both belt forces beside MuJoCo's run.
+:class:`BeltDriveTask` defines the open-loop scenario ``spin-up`` and its
+metrics; :class:`BeltDrivePresentation` and :class:`BeltDriveLab` complete
+the lab.
 
-    J1 theta1'' = M - r1 F        (2.5a)  small wheel, torque M
-    J2 theta2'' = r2 F            (2.5b)  large wheel, belt force F
-    r1 theta1'  = r2 theta2'      (2.5c)  no slip
-
-The thesis reduces the DAE by differentiating (2.5c) twice (index 2) to the
-ODE ``(J1 + J2 r1^2 / r2^2) theta1'' = M``, with the belt force
-``F = J2 r1 M / (r2^2 J1 + r1^2 J2)``.  (As extracted, the thesis's (2.8) has
-``-r2^2 / J1`` where its derivation, and its own (2.9), give ``-r1^2 / J1``;
-and it names theta1' both x3 and x4, where x4 is theta2'.)
-
-MuJoCo does not differentiate anything: the belt is a joint equality
-constraint ``theta2 = (r1 / r2) theta1`` solved at every step as a stiff,
-damped *soft* constraint.  Its softness is set by ``solref`` (time constant
-``tc``, damping ratio 1) and ``solimp`` (a constant impedance ``d``) and is
-predictable, which the lab uses as a second check.  With ``A = 1/J2 +
-(r1/r2)^2 / J1`` (the constraint's true inverse inertia), MuJoCo's regularizer
-``R = (1 - d)/d * (1/J1 + 1/J2)`` (its diagonal approximation adds the two
-joints' inverse inertias and ignores the ratio), the stiffness
-``k = 1 / (d tc^2)`` (MuJoCo's ``1 / (d tc)^2`` times the impedance) and the
-damping ``b = 2 / (d tc)``:
-
-* the belt's slip ``v = theta2 - (r1/r2) theta1`` obeys
-  ``v'' = A / (A + R) (-b v' - k v) + R / (A + R) a0``, with ``a0 = -(r1/r2) M / J1``
-  the slip acceleration the torque would cause without the belt: a constant
-  torque leaves a steady slip ``v = R a0 / (A k)`` (1.04e-6 rad at 0.1 N m
-  here), and the slip's mode is the root pair of ``s^2 + A/(A+R) (b s + k)``
-  (-497 +- 41j 1/s), which MuJoCo's linearization shows;
-* a sudden change of the torque is carried by the belt at once only in the
-  fraction ``A / (A + R)`` (0.9923), the rest within a few ``tc``;
-* momentum goes where the reduced ODE says except for the slip,
-  ``J1 theta1'' + (r1/r2) J2 theta2'' = M`` exactly, so
-  ``theta1 - theta1_reduced = -(r1/r2) (J2 / Jeff) v``.
-
-Parameter set ``default`` (the thesis gives no numbers): r1 = 0.05 m,
-r2 = 0.15 m, J1 = 1e-3 kg m^2, J2 = 5e-2 kg m^2 (so Jeff = 6.56e-3 kg m^2),
-tc = 2 ms (MuJoCo's floor of two time steps), d = 0.999, RK4 at 1 ms.
-
-Scenario ``spin-up`` (open loop, no controller)
------------------------------------------------
-M = 0.1 N m for 2 s, -0.1 N m for 1 s (braking), then 0 (coasting) to 4 s.
-Derived signals: the reduced ODE's theta1 and theta1' (exact for the held
-torque), theta1's difference from it, the slip, MuJoCo's belt force
-``qfrc_constraint[theta2] / r2`` and the reduced model's.  Spec, each bound
-about twice the soft constraint's prediction (so a softer belt,
-``--set constraint_timeconst=0.01``, fails it): ``theta1_error`` (largest
-|theta1 - theta1_reduced|) <= 1e-5 rad (predicted 2.6e-6);
-``constraint_violation`` (largest |slip|) <= 2e-6 rad (predicted 1.04e-6, the
-steady slip: the slip's mode hardly overshoots); ``force_error`` (largest
-|F - F_reduced| / largest |F_reduced|) <= 0.03 (predicted ``2 R / (A + R)`` =
-0.0155, at the torque's reversal from M to -M).
+The equations, the index reduction, the soft constraint's predictions, the
+scenario's spec and the thesis's slips: docs/labs/belt_drive.md.
 """
 
 from __future__ import annotations
@@ -96,7 +59,7 @@ class BeltDrivePhysics(Physics):
 
 @dataclass(frozen=True)
 class BeltDriveParameters(Parameters):
-    """The belt drive's parameters (the thesis gives no numbers; see the module docstring)."""
+    """The belt drive's parameters (the thesis gives no numbers; docs/labs/belt_drive.md)."""
 
     J1: float = quantity(1e-3, "kg m^2", "small wheel's inertia about its axle", group="plant", low=1e-6, high=10.0)
     J2: float = quantity(5e-2, "kg m^2", "large wheel's inertia about its axle", group="plant", low=1e-6, high=10.0)
@@ -168,7 +131,7 @@ class BeltDrivePlant(MujocoPlantModel[BeltDriveParameters]):
         return p.J2 * p.r1 * torque / (p.r2**2 * self.effective_inertia)
 
     def soft_constraint(self) -> dict[str, float]:
-        """The belt constraint as MuJoCo solves it: A, R, k, b and the slip dynamics (see the module docstring)."""
+        """The soft belt constraint: A, R, k, b and the fraction ``carried`` at once (docs/labs/belt_drive.md)."""
         p = self.params
         d, tc = p.constraint_impedance, p.constraint_timeconst
         A = 1 / p.J2 + self.ratio**2 / p.J1

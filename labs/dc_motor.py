@@ -1,41 +1,21 @@
 """Lab 1: DC motor speed control with a PID controller (thesis 3.2).
 
-A voltage source drives an armature circuit (resistance R, inductance L, motor
-constant K) whose torque K i turns a flywheel of inertia J with viscous
-friction b (``assets/mjcf/dc_motor.xml``)::
+* :class:`DCMotorParameters`: the motor, the supply, the noise, the load and the
+  PID's settings; the defaults are the only parameter set, ``ctms``.
+* :class:`DCMotorPlant`: ``assets/mjcf/dc_motor.xml`` with the parameters
+  written in, a flywheel on a damped hinge turned by an armature circuit
+  (reglab's C plugin ``reglab.dcmotor``, or with ``motor = native`` MuJoCo's
+  ``<dcmotor>``, both made by :func:`reglab.model.plugins.make_dc_motor`); its
+  ports, the operating point ``rest`` and the coefficients of ``w / V``.
+* :class:`DCMotorPhysics`: the speed, current and torque of a state.
+* :class:`DCMotorTask`: the scenario ``step`` (a speed reference step, then a
+  load torque on the flywheel), its spec and metrics on the true speed, and
+  the default controller, a :class:`reglab.controllers.PID` clamped to the supply.
+* :class:`DCMotorPresentation`: the supply's limits beside the voltage.
+* :class:`DCMotorLab`: the lab ``dc_motor``.
 
-    L di/dt = V - R i - K w          J dw/dt = K i - b w
-
-The circuit is reglab's C plugin ``reglab.dcmotor`` (its current is the
-actuator's act state); ``--set motor=native`` runs the same lab on MuJoCo 4's
-native ``<dcmotor>`` actuator instead, as a cross-check.  The thesis's
-parameter values are in a lost appendix, so the set ``ctms`` uses the classic
-teaching values of Control Tutorials for MATLAB and Simulink ("DC Motor
-Speed"), and its specification for a 1 rad/s step.
-
-Plant and default controller
-----------------------------
-The transfer function from V to w is ``K / ((J s + b)(L s + R) + K^2)``: poles
-at -2.00 and -10.00 rad/s, DC gain 0.0999 (rad/s)/V, so 1 rad/s needs about
-10 V.  The supply is +-24 V.  The default controller is
-:class:`reglab.controllers.PID` at 100 Hz: integral time ``kp / ki = 0.5 s`` cancels
-the slow electrical pole at -2, and ``kp = 16 V s/rad`` puts the closed loop at
-``s^2 + 10 s + 2 kp = 0`` (damping 0.88, so no overshoot to speak of);
-``kd = 0``: a derivative would only add measurement noise here.  The initial
-kick ``kp * 1 rad/s = 16 V`` stays inside the supply, and the anti-windup
-keeps the integrator sane when it does not.
-
-Scenario ``step`` and its spec (CTMS's specification)
------------------------------------------------------
-At t = 0.5 s the speed reference steps from 0 to 1 rad/s; at t = 4 s a load
-torque of 0.05 N m (a fifth of the stall torque at full supply) brakes the
-flywheel.  The spec, on the true speed:
-
-* ``settling_time`` <= 2 s (2 % band of the reference step, from the step);
-* ``overshoot`` <= 5 %;
-* ``steady_state_error`` <= 1 % of the step (mean over [3, 4] s, before the load);
-* ``load_steady_state_error`` <= 1 % (mean over the last second: integral
-  action must reject the load).
+The physics, the parameter set's source, the PID's design, the scenario's spec
+and where the thesis differs: docs/labs/dc_motor.md.
 """
 
 from __future__ import annotations
@@ -86,7 +66,7 @@ class DCMotorPhysics(Physics):
 
 @dataclass(frozen=True)
 class DCMotorParameters(Parameters):
-    """The motor's parameters; the defaults are CTMS's (see the module docstring)."""
+    """The motor's parameters; the defaults are CTMS's (docs/labs/dc_motor.md says where they come from)."""
 
     J: float = quantity(0.01, "kg m^2", "flywheel inertia", group="plant", low=1e-9, high=1e6)
     b: float = quantity(0.1, "N m s", "viscous friction", group="plant", low=0.0, high=1e6)

@@ -1,63 +1,24 @@
 """Lab 2: feedforward from the reference signal (thesis 3.3), on a python-control LTI plant.
 
-A PID loop complemented by a reference model Gm and a feedforward link Ff
-(the thesis's fig 3.3)::
+* :class:`FeedforwardParameters`: ``plant_gain`` (which makes the model G
+  wrong on purpose), the noise and the input limit; the PID's gains, the
+  reference model's ``wm`` and ``zeta_m``, the sample time and the step.
+* ``FeedforwardPlant``: no MuJoCo model; the thesis's G in observable canonical
+  form (output y = x1), stepped exactly between samples
+  (:class:`reglab.simulation.plants.LtiPlants`), with Gm r and Gm r - y as
+  derived signals.
+* ``FeedforwardTask``: the blocks F, Gm and Ff = Gm / G, each in observable
+  canonical form; the scenarios ``feedforward`` (u = F (Gm r - y) + Ff r) and
+  ``pid`` (u = F (r - y)), a :class:`FeedforwardScenario` each, their specs
+  and metrics on the true output; the default controller,
+  :class:`reglab.controllers.ReferenceFeedforward`.
+* ``FeedforwardPresentation`` and :class:`FeedforwardLab`, the lab ``feedforward``.
+* :func:`naive_feedforward` (its table: ``python -m reglab.labs.feedforward``):
+  Ff r for a unit step computed by differentiating the reference, beside the
+  exact state-space realization.
 
-    G  = (10 s + 20) / (s^3 + 5 s^2 + 14 s + 24)            plant
-    F  = (0.711 s^2 + 2.043 s + 5.33) / (0.1 s^2 + s)        PID
-       = kp + ki / s + kd s / (tf s + 1),  kp = 1.51, ki = 5.33, kd = 0.56, tf = 0.1 s
-    Gm = wm^2 / (s^2 + 2 zeta wm s + wm^2),  wm = 10 rad/s, zeta = 1     (= 100 / (s^2 + 20 s + 100))
-    Ff = Gm / G = (10 s^3 + 50 s^2 + 140 s + 240) / (s^3 + 22 s^2 + 140 s + 200)
-
-    u = F (Gm r - y) + Ff r,   so   Gry = Gm + (Ff G - Gm) / (1 + F G) = Gm   when Ff G = Gm.
-
-The thesis writes "Ff = G Gm" where its own equation needs ``Ff = Gm / G``
-(the text extraction may have lost a fraction bar; the numbers above, and
-docs/thesis.md, are the quotient).  Ff is stable only because G's zero (s = -2) is: a plant
-with a right half-plane zero has no such feedforward.
-
-No MuJoCo model: the plant is G in the observable canonical form of the
-thesis (states x1, x2, x3, output y = x1), stepped exactly between samples
-(:class:`reglab.simulation.plants.LtiPlants`).  The controller (:class:`reglab.controllers.ReferenceFeedforward`)
-realizes F, Gm and Ff in state space -- Ff in exactly the thesis's observable
-canonical form (3.3.1) -- and runs them at ``control_period`` (1 ms), each
-discretized by zero-order hold: exact for Gm and Ff, whose input (the
-piecewise-constant reference) is held between samples, and a first-order
-accurate emulation of F, whose input (the error) is not.
-
-Scenarios
----------
-``feedforward`` (default)
-    r steps from 0 to ``step`` at t = 0.5 s; u = F (Gm r - y) + Ff r.  Spec:
-    ``model_error_max = max |Gm r - y|`` <= 1 % of the step (measured 0.47 %
-    at 1 ms: it is the zero-order hold of Ff r, O(h), and halves when h
-    does), overshoot <= 0.5 %, 2 % settling time <= 0.7 s (Gm's own is
-    0.583 s), steady-state error <= 0.1 % of the step.
-``pid``
-    The same step with the PID alone, u = F (r - y).  Spec, a well-tuned PID
-    (the thesis: "välinställd"): overshoot <= 10 %, settling <= 2.5 s,
-    steady-state error <= 0.1 %.
-
-The thesis's figs 3.4-3.5 against what this lab measures
---------------------------------------------------------
-A first check of the thesis's blocks reads: PID alone about 5.9 % overshoot
-and 1.77 s 2 % settling; with Ff no overshoot and about 0.59 s.  Those numbers are
-``control.step_info`` on python-control's default time grid (27 ms samples
-for the PID loop, which put settling at the first grid point after the true
-crossing and miss the top of the peak; the grid for Gm stops at 0.69 s).  The
-continuous responses themselves (:func:`reglab.analysis.lti_step_info`, 20001
-samples) give 5.967 % and 1.744 s for the PID loop and 0.583 s for Gm; at
-1 ms this lab measures 6.00 %, 1.742 s and 0.59 s (the hold costs the PID
-loop a little phase: 0.04 percentage points of overshoot, shrinking with h).
-``tests/test_feedforward.py`` checks all three against each other.
-
-The naive implementation (the thesis's warning)
------------------------------------------------
-Ff is biproper (as many zeros as poles).  Written as an ODE,
-``y''' + 22 y'' + 140 y' + 200 y = 10 r''' + 50 r'' + 140 r' + 240 r``, it
-needs three derivatives of the reference, and the derivative of a step is
-infinite: :func:`naive_feedforward` shows both ways this fails (run
-``python -m reglab.labs.feedforward``).
+The blocks and why they work, the scenarios' specs, figs 3.4-3.5 against what
+the lab measures, and where the thesis differs: docs/labs/feedforward.md.
 """
 
 from __future__ import annotations
@@ -108,7 +69,7 @@ def _pid_polynomials(kp: float, ki: float, kd: float, tf: float) -> tuple[list[f
 
 @dataclass(frozen=True)
 class FeedforwardParameters(Parameters):
-    """The thesis's blocks (see the module docstring); ``plant_gain`` makes the model G wrong on purpose."""
+    """The thesis's blocks (docs/labs/feedforward.md); ``plant_gain`` makes the model G wrong on purpose."""
 
     plant_gain: float = quantity(
         1.0,
@@ -403,8 +364,8 @@ def naive_feedforward(
         1 ms).  The O(1) answer is then a small difference of enormous
         integrals, and every error of the solver (its tolerances are relative
         to those enormous states) is multiplied by ``1 / h^3``: the output is
-        garbage, and *refining* the sampling makes it worse (errors of about
-        4, 500 and 8000 at h = 10, 1 and 0.1 ms here), the hallmark of an
+        garbage, and *refining* the sampling makes it worse (the errors at
+        h = 10, 1 and 0.1 ms: docs/labs/feedforward.md), the hallmark of an
         ill-posed operation -- differentiation has unbounded gain, ``|j w|^3``.
     ``method="pointwise"``
         The derivative of a step taken where it exists: zero on both sides of

@@ -1,156 +1,28 @@
 """Lab 5: the robot arm, a planar closed kinematic loop, under task-space PID control (thesis 3.6).
 
-The plant (``assets/mjcf/fivebar.xml``) is four slender bars in one loop, moving
-in the x-y plane with gravity off.  Two driven links of length L1 are hinged at
-the base (the origin) at angles v1, v2 from +x and carry the torques M1, M2;
-two outer links of length L2, one on each driven link's end (the elbows p1,
-p2), meet at the tip p3 = (x3, y3), where MuJoCo's ``<connect>`` equality
-holds their ends together (the loop's fifth, unactuated pin).  The states are
-MuJoCo's: the four hinge angles ``v1, e1, v2, e2`` (e_k: outer link k relative
-to driven link k) and their rates; the loop leaves two degrees of freedom.
-Measured, as in the thesis, are the three points (x1, y1), (x2, y2), (x3, y3),
-noise-free unless ``noise_width`` is set.
+Four bars in one loop in the x-y plane, gravity off (``assets/mjcf/fivebar.xml``): two driven
+links hinged at the base carry the torques M1, M2, and MuJoCo's ``<connect>`` holds the two
+outer links' ends together at the tip.  The states are the hinge angles ``v1, e1, v2, e2`` and
+their rates; the elbows and the tip are measured.
 
-Kinematics (3.16) and the branches
-----------------------------------
-``p_k = L1 (cos v_k, sin v_k)`` and ``|p3 - p1| = |p3 - p2| = L2``: the tip is
-on the perpendicular bisector of p1 p2, at ``m +- h n`` (m the elbows'
-midpoint, n the unit normal to the left of p1 -> p2, ``h = sqrt(L2^2 -
-|p2 - p1|^2 / 4)``).  The two solutions are mirror images in the line through
-the elbows, the thesis's "two different points": ``branch = "left"`` is the
-one with ``(p2 - p1) x (p3 - p1) > 0`` (then det H < 0), ``"right"`` the other.
-The inverse kinematics puts the elbows at the two crossings of the circles of
-radius L1 about the base and L2 about the tip; the branch says which driven
-link takes which.  With ``L2 >= L1``, which this lab requires, "left" is the
-branch on which driven link 1 lies counterclockwise of the line from the base
-to the tip, everywhere in the annulus ``|L2 - L1| < |p3| < L1 + L2``.  (With
-``L2 < L1`` a singular circle ``|p3|^2 = L1^2 - L2^2`` splits the workspace,
-and inside it the thesis's controller below pushes the wrong way.)  The
-initial state is assembled from these formulas on the chosen branch
-(:meth:`FiveBarLab.initial_state`), rates included, so the loop is closed at
-t = 0 to rounding: an inconsistent start snaps shut through a transient of
-metres (2 m of violation decaying to 2e-4 m over 2000 steps, on a first version
-of this arm), and the thesis reports that OpenModelica needed
-the start to five decimals.
+* The kinematics of (3.16) in closed form: :func:`tip_from_angles` (on a branch),
+  :func:`angles_from_tip`, :func:`assemble` and :func:`elbow_rates` (a closed loop's angles and
+  rates), :func:`loop_points`; :func:`tip_gain` (K1 of ``J = K1 H``), :func:`reduced_inertia`
+  (from first principles) and :func:`workspace_annulus` (where the lab lets the tip go).
+* :class:`FiveBarParameters`: the bars, actuators, branch, gains and targets;
+  :class:`FiveBarLab` names the sets ``thesis`` and ``desk``.
+* :class:`FiveBarPlant`: the MJCF edited for the parameters, its ports, the loop assembled at a
+  tip (``qpos_at_tip``) and the gains that put three poles at -omega (``triple_pole_gains``);
+  :class:`FiveBarPhysics` names its points.
+* :class:`FiveBarTask`: the start assembled on the branch, the scenarios ``reach`` and
+  ``waypoints`` (refused before the run where they leave the workspace), their metrics and spec,
+  and the default controller, :class:`reglab.controllers.task_space.ThesisTaskSpacePID` (H^-1)
+  or, with ``controller = "jacobian"``, :class:`~reglab.controllers.task_space.JacobianTaskSpacePID`.
+* :class:`FiveBarPresentation`: the panels, and in the recording the loop, the tip's path, the
+  targets and the workspace's rims.
 
-Both rims of the annulus are singular (det H = 0), and there the loop can
-pass from one branch to the other: at the outer rim (and the inner one when
-L2 > L1) the driven links coincide, p1 = p2; with L1 = L2 the inner rim is the
-base, where the driven links point opposite ways and the two solutions of
-(3.16) meet.  The lab keeps
-the tip 5 % of L1 + L2 inside each rim (:func:`workspace_annulus`: 0.1 to
-1.9 m for the thesis's arm, 0.0675 to 0.3325 m for the desk arm) and refuses,
-with one line before any run, a start, a target or a square corner outside it,
-and a straight move between targets that cuts through the inner rim.
-
-The controllers and the thesis's H
-----------------------------------
-The thesis's controller (3.6.1) is two PIDs, in x and in y, whose outputs are
-mapped to torques through the inverse of ``H = [[y2 - y3, y1 - y3], [x3 - x2,
-x3 - x1]]``, "the tip motion per driven-angle motion up to a gain K1"
-(:class:`reglab.controllers.task_space.ThesisTaskSpacePID`, the default); the variant
-(``controller = "jacobian"``) maps through the exact Jacobian of the closed
-chain, ``J = d(x3, y3) / d(v1, v2)``
-(:class:`reglab.controllers.task_space.JacobianTaskSpacePID`).  Solving the
-differentiated loop equations gives ``J = K1 H`` exactly, with the scalar
-
-    K1 = rho^2 / (rho^2 + L2^2 - L1^2),     rho = |p3|         (:func:`tip_gain`)
-
-so H's columns have the right directions and the right ratio, as the thesis
-argues.  But K1 is constant only when L1 = L2 (K1 = 1: J = H, the two
-controllers are one and the same; the thesis's parameters); for the desk
-arm (L2 = 4/3 L1) K1 runs from 0.125 at the inner rim to 0.875 at the outer
-(0.21 to 0.86 inside the lab's workspace, 0.66 to 0.81 at the scenarios'
-points), so the thesis's controller is the Jacobian controller with a gain
-that drops as the tip comes in.  The thesis's
-argument that the loop's angle increase "is equally large wherever the loop
-is" holds for the rhombus only.  ``tests/test_fivebar.py`` checks J against
-finite differences of the kinematics and against MuJoCo's site Jacobians
-projected on the constraint, and ``J = K1 H``.
-
-Both controllers degrade gracefully near a singular matrix (damped least
-squares, torques scaled into the actuators' range with anti-windup) and
-report it in the signals ``rcond``, ``damping`` and ``saturation`` and in the
-metrics ``damped_fraction``, ``saturated_fraction`` and ``min_rcond``
-(see :mod:`reglab.controllers.task_space`); inside the scenarios' workspace neither
-ever engages.
-
-Gains (reglab's design; the thesis's are in a lost appendix)
--------------------------------------------------------------
-Through J^-1 the loop near a target is, for each mode of the reduced inertia
-M (:func:`reduced_inertia`, eigenvalue m), ``m s^3 + K2 Td s^2 + K2 s + K2 / Ti``.
-:meth:`FiveBarLab.triple_pole_gains` puts all three poles at ``-omega`` for
-the heavier mode at the start: ``K2 = 3 m omega^2``, ``Td = 1 / omega``,
-``Ti = 3 / omega``; ``Tf = Td / 10``.  ``thesis``: m = 128.46 kg m^2, omega =
-2.5 rad/s, K2 = 2400 N m (2408.7 rounded), Ti = 1.2 s, Td = 0.4 s.  ``desk``:
-m = 0.01042 kg m^2, omega = 8 rad/s, K2 = 2.0 N m, Ti = 0.375 s, Td = 0.125 s.
-The integral is not needed for these tasks (no gravity, no friction) but is
-the thesis's; with P on the whole error its zero at -1/Ti makes the tip
-overshoot by about 20 % of the move before it swings in, the thesis's
-"insvängning" (``--set Ti=inf``, a PD, settles the desk reach in 0.51 s
-instead of 1.19 s: a student's first experiment).
-
-Parameter sets
---------------
-``thesis``
-    The thesis's defaults: L1 = L2 = 1 m, bars 0.1 m x 0.1 m of steel
-    (7700 kg/m^3, 77 kg each: Modelica's BoxBody), actuators +-4000 N m
-    (reglab's choice: twice the spec's torque bound, which the designed loop
-    uses to 78 %).
-``desk``
-    A desk-sized arm: L1 = 0.15 m, L2 = 0.20 m, bars 2 cm square of
-    aluminium (2700 kg/m^3, 0.16 and 0.22 kg), actuators +-4 N m (about a
-    small servo's stall torque).
-
-Scenarios and the spec (reglab's choice: the thesis's figs 3.19-3.20 survive only as captions)
----------------------------------------------------------------------------------------------
-``reach``
-    At rest with the tip at (start_x, start_y), the target (target_x,
-    target_y) set at t = 0, run ``dwell`` s: thesis (0, 1.414) -> (0.5, 1.0) m
-    in 8 s; desk (0, 0.276) -> (0.08, 0.20) m in 3 s.
-``waypoints``
-    A square of side ``square_side`` about (square_x, square_y) traced corner
-    by corner counterclockwise from the lower left, each corner held
-    ``dwell`` s: thesis 0.4 m about (0, 1.2) m, desk 8 cm about (0, 0.22) m.
-
-Students move targets with ``--set target_x=0.3 --set target_y=1.2`` (or
-start_*, square_*); a point outside the workspace is refused before the run.
-The check is on straight moves: the PID's overshoot can carry the tip past a
-target placed close to a rim, and the run's ``min_rcond``,
-``damped_fraction`` and ``branch_changes`` then say what happened.
-The spec:
-
-* ``time_to_target <= time_bound``: the latest time, after each target is set,
-  at which the true tip enters 1 mm of it for good.  Three poles at -omega
-  with the PID's zero settle to 0.2 % of a move in about 11 / omega: 4.4 s for
-  the thesis's arm, 1.4 s for the desk arm; bounds 6 s and 2 s (measured
-  4.59 s and 1.19 s; the exact-Jacobian variant 4.59 s and 1.23 s);
-* ``peak_loop_violation <= 1e-4 m``: the largest distance
-  between the two outer links' ends; measured about 1e-9 m (thesis) and
-  1e-8 m (desk) on every physics step, thanks to the MJCF's stiff solref and
-  near-hard solimp;
-* ``peak_torque <= torque_limit / 2`` (2000 N m, 2 N m): half the actuators'
-  range, so the loop never leans on saturation.  The largest torque is the
-  proportional kick on the whole first error, ``K2 |J^-1 e0|``: measured
-  1552 N m and 1.18 N m (the exact-Jacobian variant: 1552 N m and 1.46 N m);
-* ``branch_changes <= 0``: the loop stays on the branch it was assembled on.
-
-Other thesis details and what reglab does
------------------------------------------
-* The thesis's caption of fig 3.18 puts H^-1 before the PID ("e~ = H^-1 e
-  goes on to the PID"), its equation after it (``u = H^-1 [K2 (e_x + I_x +
-  D_x), ...]``), and the text speaks of one PID in x and one in y: reglab
-  follows the equation.  The two agree while H changes slowly.
-* ``D = Td de/dt`` acts on the error; reglab's derivative acts on the
-  measured tip (the PID's ``c = 0``), the same for a constant target and
-  without an impulse when the waypoints' target steps.
-* With L1 = L2 the thesis's second solution of (3.16) is the tip folded back
-  onto the base (p3 = 0 for every v1, v2): there J = 0 while H is regular,
-  so H^-1 would drive the elbows around a tip that cannot move.  The
-  workspace check keeps the start away from it.
-* Modelica's revolute axes are (0, 1, 0) (the thesis's plane is x-z, y up);
-  reglab's arm lies in the x-y plane with z up.  With gravity off this changes
-  nothing but the names.
+The physics, the derivation of J = K1 H, the gains, the scenarios' specs and where the thesis
+differs: docs/labs/fivebar.md.
 """
 
 from __future__ import annotations
@@ -408,7 +280,7 @@ def _segment_distance(a: np.ndarray, b: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class FiveBarParameters(Parameters):
-    """The arm's parameters; the defaults are the thesis's arm (see the module docstring)."""
+    """The arm's parameters; the defaults are the thesis's arm (see docs/labs/fivebar.md)."""
 
     L1: float = quantity(1.0, "m", "driven link length", group="plant", low=0.01, high=10.0)
     L2: float = quantity(1.0, "m", "outer link length (L2 >= L1)", group="plant", low=0.01, high=10.0)

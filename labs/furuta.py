@@ -1,202 +1,26 @@
 """Lab 6: the rotary (Furuta) pendulum, energy swing-up and LQ balance (thesis 3.7).
 
-The plant (``assets/mjcf/furuta.xml``): rod 1 stands upright and turns about
-the vertical (hinge ``arm``); rod 2 is fixed to its top, point A, and points
-horizontally outwards; rod 3, the pendulum, is hinged at rod 2's outer end B
-and swings about rod 2's axis (hinge ``pendulum``).  The states are the
-thesis's: x1 the arm's angle, x2 the pendulum's angle from the UPWARD vertical
-(0 upright, pi hanging), x3 and x4 their rates; MuJoCo's ``qpos`` and
-``qvel`` are exactly these.  All four are measured, noise-free (the thesis's
-Multibody sensors are exact).  The measured pendulum angle, the output ``x2``,
-is wrapped into [-pi, pi) -- the angle the spec judges (``derived.x2_wrapped``)
--- so a controller sees the pendulum upright after a full turn as upright
-(0) and hanging as -pi; the state ``x2`` is MuJoCo's, unwrapped.  The arm's
-angle is not wrapped (its travel is measured).
+:class:`FurutaPlant` edits ``assets/mjcf/furuta.xml`` to the parameters
+(:class:`FurutaParameters`; sets ``thesis`` and ``qube-servo-2``): rod 1 turns
+about the vertical on hinge ``arm`` with rod 2, the arm, on its top, and rod 3,
+the pendulum, swings on hinge ``pendulum`` at the arm's end.  The states
+x1..x4 are those hinges' qpos and qvel, plus the motor's current where
+:meth:`FurutaPlant.drive_with_dc_motor` makes the input a DC motor's voltage
+(the QUBE); the output x2 is wrapped into [-pi, pi).  The plant also gives
+the design models, :meth:`FurutaPlant.balance_model` (MuJoCo's linearization
+at the upright) and :meth:`FurutaPlant.thesis_linear_model` (the thesis's 2D
+model, finished), and the energies (3.18) of the true state as derived
+signals (:meth:`FurutaPlant.energy_rows`, from the closed-form model of
+:mod:`reglab.controllers.swingup`).  :class:`FurutaTask` defines the scenarios
+``swingup``, ``balance`` and ``linear-vs-nonlinear``, their metrics, and the
+default controller: the supervisor of :mod:`reglab.controllers.swingup`,
+energy swing-up handing over to discrete LQ designed on ``balance_model``.
+:class:`FurutaPresentation` plots the angles, the energies against the
+swing-up's levels, the mode and the input; :class:`FurutaLab` ties them
+together.
 
-Parameter sets
---------------
-``thesis`` (3.19)
-    Density 7700 kg/m^3, square sections w = 0.002 m, L1 = L2 = L3 = 1 m, so
-    every rod has m = 7700 * 0.002^2 * 1 = 0.0308 kg (the thesis writes
-    ``m = w^2 L``, omitting the density: that would be 4e-6 kg).  The inertias
-    are those of solid boxes (the thesis builds the rods from Multibody
-    BoxBody): J2 = m2 (L2^2 + w^2) / 12 + m2 L2^2 / 4 about A, J3 =
-    m3 (L3^2 + w^2) / 12 across rod 3 about its centre, m w^2 / 6 about a rod's
-    own axis (rod 1 turns about its axis, so that is all it adds).  g = 9.81
-    m/s^2 (the thesis's inertial frame, 3.7).  No friction.  The input is the
-    torque on rod 1 (N m), limited to +-0.5 N m: the thesis states no limit;
-    0.5 N m is 3.3 times the pendulum's largest gravity torque m3 g L3 / 2 =
-    0.151 N m, the ratio of the QUBE-Servo 2's stall torque to its pendulum's
-    (0.05 / 0.0152).
-``qube-servo-2``
-    The Quanser QUBE-Servo 2 with its rotary pendulum module.  Sources: [M]
-    the QUBE-Servo 2 user manual's system-parameter table (Quanser; the
-    Qube-Servo 3 user manual's Table 2.2, in github.com/quanser/
-    Quanser_Academic_Resources, repeats its hub, arm and pendulum rows);
-    [P] Quanser's QUBE-Servo 2 courseware file ``qube2_rotpen_param.m``
-    (copies in github.com/weilunwc/rotary_pendulum and
-    github.com/edwardwterry/ACSI_Lab_2); [S] a public QUBE Simulink
-    initialization script ("Quanser Qube system initialization": [M]'s
-    values "given by datasheet", damping "determined by experiment", and an
-    LQR model).  Motor [M, P, S]: Rm = 8.4 ohm, kt = km = 0.042 N m/A, Lm =
-    1.16 mH [M, S], rotor Jm = 4.0e-6 kg m^2 [M, S].  Hub [M]: 0.0106 kg
-    (no other effect: it turns about its own axis), radius 0.0111 m, Jh =
-    0.6e-6 kg m^2 (a disc's mh rh^2 / 2 = 0.65e-6).  Arm [M, P]: mr = 0.095
-    kg, Lr = 0.085 m, "pivot to end of metal rod"; its inertia about the
-    pivot Jr = mr Lr^2 / 3 = 2.29e-4 kg m^2, a uniform rod turning about its
-    end (not [P]'s mr Lr^2 / 12: see below).  Pendulum [M,
-    P]: mp = 0.024 kg, Lp = 0.129 m, Jp = mp Lp^2 / 12 about its centre [P].
-    g = 9.81 m/s^2 [P].  Viscous damping Dr = 5e-4 and Dp = 2e-5 N m s/rad
-    [S]; [P] gives 1.5e-3 and 5e-4, but with Dp = 5e-4 the pendulum alone
-    would have a damping ratio of 0.18 and lose half its amplitude within one
-    swing, unlike the real one (whose free swings Quanser's moment-of-inertia
-    lab measures).  The pendulum's inertia about its own axis, 2.6e-7 kg m^2,
-    is reglab's estimate for a solid aluminium rod of its mass and length
-    (radius 4.7 mm).  The input is the motor's terminal voltage (V), within
-    +-10 V ([M]'s recommended range; [S]'s limits).
-
-Quanser's linear model of the QUBE and reglab's
------------------------------------------------
-Quanser's QUBE-Servo 2 courseware linearizes the pendulum at the upright
-with ``J0 = Jr + mp Lr^2`` about the vertical, ``J_B = Jp + mp l^2`` about the
-hinge and ``Jt = J0 J_B - (mp Lr l)^2 = Jr Jp + mp l^2 Jr + Jp mp Lr^2``
-(reproduced in ACSI_Lab_2's ``QUBE2_ROTPEN_ABCD_eqns.m``; [S]'s gravity and
-input entries are its numbers), its angle alpha = -x2.  Given Quanser's arm
-inertia and without reglab's additions (below), reglab's
-:meth:`FurutaLab.balance_model` is that model exactly (to 2e-11): the 3D
-MuJoCo model and Quanser's equations agree (``tests/test_furuta.py``).
-
-Where reglab departs from it:
-
-- The arm's inertia.  [P] takes Jr = mr Lr^2 / 12, a rod's inertia about
-  its centre, but the arm turns about its end: a uniform rod has mr Lr^2 / 3
-  = 2.29e-4 kg m^2 there, the parallel-axis term mr (Lr/2)^2 = 1.72e-4 is
-  missing.  Quanser's later files have mr r^2 / 3 ([P]'s successor in
-  github.com/quanser/Quanser_Interactive_Labs_Resources, spawn_models/Qube3;
-  the Qube-Servo 3 courseware's ``qube3_rotpen_param.m``), but the model
-  they feed (the Qube-Servo 3 concept review "Pendulum State Space Model" in
-  Quanser_Academic_Resources' 4_concept_reviews, ``Jt = Jr Jp - mp^2 l^2
-  r^2`` with Jp about the hinge) drops the pendulum's mass at the arm's end,
-  mp Lr^2 = 1.73e-4, instead: both of Quanser's models have J0 = 2.3e-4
-  kg m^2 where the arm and pendulum as described give 4.02e-4.  reglab takes
-  mr Lr^2 / 3 and keeps mp Lr^2, as the MJCF's bodies do by themselves.
-- Three inertias about the vertical that Quanser's model leaves out: the
-  rotor Jm, the hub Jh and the pendulum about its own axis, 4.86e-6 kg m^2
-  in all (1.2 % of reglab's J0).
-- The damping: [S]'s, not [P]'s (above).
-
-Together, in Quanser's states: reglab's J0 is 4.07e-4 kg m^2 against
-Quanser's 2.31e-4 (+77 %), its Jt 3.69e-8 against 1.34e-8 kg^2 m^4, its
-gravity and input entries (A32, A42, B3, B4) 54.18, 167.6, 18.05, 17.84
-against Quanser's 149.3, 261.6, 49.73, 49.15; the unstable pole is at 12.49
-against 14.46 1/s.  The heavier arm is what the controller's weights are
-tuned for: the thesis's weights on the arm (q_arm = 0.1, q_arm_rate = 0.01)
-and q_input = 4 keep the catch within 10 V in all 30 variations of
-``reglab check furuta --params qube-servo-2`` with seeds 0, 1 and 2, and the
-``balance`` push is 0.006 N m, about 7 degrees of tip.
-
-The QUBE's motor: ``reglab.dcmotor`` (or MuJoCo's native ``<dcmotor>``)
------------------------------------------------------------------------
-The ``qube-servo-2`` set turns the MJCF's ``drive`` actuator into a DC motor
-on the arm's hinge, ``L di/dt = V - R i - K w``, torque ``K i``, its armature
-current the lab's fifth state ``current`` (A, ``act[0]``): reglab's C plugin
-``reglab.dcmotor`` by default, MuJoCo 4's native ``<dcmotor>`` with
-``--set motor=native`` (the cross-check; both pass the spec with the same
-metrics to 3 digits).  The one place that builds it is
-:meth:`FurutaLab.drive_with_dc_motor`.  The electrical time constant Lm / Rm
-= 0.14 ms is why this set steps the physics at 0.1 ms (RK4 at 1 ms diverges
-in the current).  The balancing law is designed on the linearization with
-the current residualized (``di/dt = 0``: it settles well inside the 2 ms
-control period), see :meth:`FurutaLab.balance_model`.
-
-Controller (the default): :class:`reglab.controllers.swingup.SwingUpSupervisor`
------------------------------------------------------------------------
-* Swing-up: the thesis's bang-bang energy pumping at the input limit
-  (:class:`reglab.controllers.swingup.EnergySwingUp`) with its parameters
-  ``switchvalue``, ``energymultiplier``, ``upperElevel``, ``lowerElevel``
-  (fractions of Er = 2 m3 g l3 = m3 g L3, the pendulum upright at rest
-  measured from hanging at rest; the thesis gives no values) and
-  ``controllerswitchvalue`` (rad).  Taken literally, 3.7.1 does not swing
-  either set up (a test runs it); what reglab does instead, and why, is in
-  that module's docstring.  ``swingup_energy`` picks the energy it pumps:
-  ``available`` for the frictionless thesis arm, the pendulum's own for the
-  QUBE, whose motor and bearing slow the arm within half a swing.
-* Balance: discrete LQ state feedback (the sampled continuous cost,
-  :func:`reglab.analysis.sampled_lq`) designed from MuJoCo's own linearization at
-  the upright, weights ``q_*``.  The arm's weights are small: a swing-up
-  leaves the arm turning, and a catch must not ask for more than the limit to
-  stop it at once.
-* Supervisor: balance when |x2| < controllerswitchvalue and the LQ command
-  there is within the input limit (so the linear law starts unsaturated);
-  swing-up again when |x2| exceeds ``fall_angle``.  At each catch the arm's
-  reference is where the arm is.
-
-The thesis's 2D model (3.20)-(3.21), finished
----------------------------------------------
-The text breaks off before its linearization.  Around x2 = 0, x2' = 0, u = 0
-(with x1, x1' free, as it says), with p'' = L2 x1'' and l = L3 / 2:
-N = m3 g to first order, F = m3 L2 x1'' + m3 l x2'', and
-
-    (J2 + m3 L2^2) x1'' + m3 L2 l x2''       = u
-    m3 L2 l x1''       + (J3 + m3 l^2) x2''  = m3 g l x2
-
-that is ``M q'' = K q + e1 u``, so ``A = [[0, I], [M^-1 K, 0]]``,
-``B = [0; M^-1 e1]`` (:meth:`FurutaLab.thesis_linear_model`).  Against MuJoCo's
-linearization of the 3D model it misses inertia about the vertical: rod 1's
-(the input acts on rod 1; the 2D model has only rod 2, which is the same
-thing only if rod 1 has no inertia), rod 3's about its own axis (upright, rod
-3 turns about its axis with the arm), and the sections' w^2 terms in J2 and
-J3.  For the thesis's 2 mm rods that shifts A and B by 4e-6 and 5e-6
-(relative); with the three added back the analytic model and MuJoCo agree to
-2e-12 (``tests/test_furuta.py``).  The thesis's remark that x1' need not be
-zero is wrong: with the arm turning at w0 the centrifugal term adds
-(J_B - J3_axis) w0^2 to the pendulum's stiffness m3 g l, doubling it at
-w0 = 3.8 rad/s under ``thesis`` (MuJoCo's linearizations at 1 and 3 rad/s
-agree with that term to 2e-12).
-
-Energies (3.18), from the model state
---------------------------------------
-The derived signals are the thesis's energies of the true state, from the
-closed-form model the swing-up's energy model uses too (one function,
-checked against MuJoCo's own energy, mass matrix and body velocities in the
-tests): ``T1 = J1 w1^2 / 2`` (rod 1: the thesis sets it to
-zero, which its 2 mm rod makes true to 1e-6; the QUBE's rotor and hub are 2 %
-of the inertia about the vertical), ``T2 = J_A w2^2 / 2``, ``T3 = m3 vG3^2 / 2 + ...``,
-``V3 = m3 g yG3`` with yG3 measured from rod 3's centre hanging (V3 is zero
-hanging and Er upright), and ``E = T1 + T2 + T3 + V3``.  In (3.18d),
-``m3 L3^2 w3^2 / 24`` is right only with w3 the part of rod 3's angular
-velocity across the rod: the arm's turning also spins rod 3 about its own
-axis (x3 cos x2), where a slender rod has no inertia.  reglab uses
-``J3 |w3 across|^2 / 2 + J3_axis (w3 . axis)^2 / 2``; E then equals MuJoCo's
-own energy to round-off, and reading w3 as the whole angular velocity would
-add ``(J3 - J3_axis) x3^2 cos^2 x2 / 2`` (both checked in the tests).  Also derived:
-H, the angular momentum about the vertical, ``E_available = E - H^2 / (2 J0)``
-and ``E_pendulum = J_B x4^2 / 2 + V3``, the two energies the swing-up can use.
-
-Scenarios and their spec (reglab's choice)
-------------------------------------------
-``swingup``
-    Hanging at rest to upright.  Spec: ``capture_time``, the last switch to
-    balance (the supervisor stays there to the end), within five periods of
-    the hanging pendulum's small swings about B (8.2 s under ``thesis``,
-    2.9 s under ``qube-servo-2``), so a swing-up that needs many more swings
-    fails.  Measured: 2.5 s and 1.1 s; at most 2.9 s over 81 variations of
-    the thesis set (pendulum mass +-20 %, arm inertia -22 % to +27 %, input limit 0.3 to
-    0.8 N m, controllerswitchvalue 0.1 to 0.3 rad) and at most 2.2 s over 18
-    of the QUBE's (pendulum mass +-17 %, arm inertia -30 % to +40 %, arm
-    damping up to Quanser's 1.5e-3, the controller told them); with ten
-    times the QUBE's pendulum damping, 3 of those 18 fail (the heaviest
-    pendulum with Quanser's arm damping: it is never caught).  Then ``upright_hold``, the final stretch with
-    |x2| < 3 degrees, at least 5 s (the run lasts 7.5 s past the capture
-    bound); ``peak_command``, the largest |commanded input| (before the
-    actuator's clamp; the bang-bang swing-up commands exactly the limit),
-    within the limit.
-``balance``
-    Start 0.05 rad from upright at rest, push the pendulum with a torque
-    pulse on its hinge at t = 1 s for 0.1 s (``push``: it tips the pendulum
-    about 5 degrees under ``thesis``, 7 under ``qube-servo-2``), keep it up.
-    Spec: caught at once (``capture_time`` <= 0.1 s), no fall (``falls`` = 0),
-    ``upright_hold`` at least 5 s, ``peak_command`` within the limit.
+The physics, the parameter sets and their sources, the controller's design,
+the scenarios' specs and where the thesis differs: docs/labs/furuta.md.
 """
 
 from __future__ import annotations
@@ -282,7 +106,7 @@ class FurutaPhysics(Physics):
 
 @dataclass(frozen=True)
 class FurutaParameters(Parameters):
-    """The Furuta pendulum's parameters; the defaults are the thesis's set (3.19, see the module docstring)."""
+    """The Furuta pendulum's parameters; the defaults are the thesis's set (3.19; docs/labs/furuta.md)."""
 
     arm_mass: float = quantity(ROD_MASS, "kg", "rod 2 (the arm), m2", group="plant", low=1e-6, high=1e3)
     arm_length: float = quantity(LENGTH, "m", "rod 2, A to B, L2", group="plant", low=1e-3, high=10.0)
@@ -554,7 +378,7 @@ class FurutaPlant(MujocoPlantModel[FurutaParameters]):
         return 2.0 * self.pendulum_mgl
 
     def thesis_linear_model(self) -> control.StateSpace:
-        """The thesis's 2D model (3.20)-(3.21) linearized at the upright (see the module docstring).
+        """The thesis's 2D model (3.20)-(3.21) linearized at the upright (docs/labs/furuta.md, "The plant").
 
         States x1..x4, input the torque on rod 2 (N m), outputs the four states.
         Uses the thesis's slender-rod inertias J2 = m2 L2^2 / 3, J3 = m3 L3^2 / 12
@@ -720,9 +544,8 @@ class FurutaTask(Task[FurutaParameters]):
                 spec=balance,
                 disturbances=(Disturbance("push", "pendulum", p.push, 1.0, 1.1),),
             ),
-            # Thesis chapter 4: released 0.05 rad from hanging, input held at zero, beside the linearization.
-            # The free arm swings in reaction, so the linear model holds less far than for a plain pendulum:
-            # 10 % up to 0.11 rad on the thesis's set (the arm is light), 0.31 rad on the QUBE.
+            # Thesis chapter 4: released 0.05 rad from hanging, input held at zero, beside the linearization
+            # (how far it holds: docs/labs/furuta.md).
             "linear-vs-nonlinear": comparison_scenario(
                 plant,
                 operating_point="hanging",

@@ -1,84 +1,24 @@
 """Lab 3: the inverted pendulum under LQ state feedback with a Kalman observer (thesis 3.4).
 
-The plant (``assets/mjcf/pendulum.xml``) is a rod of mass m and length H hinged
-at its lower end, with moment of inertia J about the hinge, balanced upright by
-a hinge torque U::
+* :class:`PendulumParameters`: the rod, gravity, the torque limit, the noise,
+  the LQ weights, the Kalman observer's process noise and the sample time;
+  parameter sets ``thesis`` (the defaults) and ``physical`` (g = 9.81 m/s^2).
+* :class:`PendulumPlant`: ``assets/mjcf/pendulum.xml`` with the parameters
+  written in, a rod hinged at its lower end under a hinge torque, only its
+  angle measured (with noise); its ports, the operating points ``upright`` and
+  ``hanging``, and :meth:`~PendulumPlant.analytic_linearization`, the thesis's
+  (A, B, C) with g, to check MuJoCo's linearization against.
+* :class:`PendulumPhysics`: the angle, velocity, tip position and energy of a state.
+* :class:`PendulumTask`: the scenarios ``balance`` (start tilted, balance, step
+  the reference) and ``linear-vs-nonlinear`` (the rod released near hanging
+  beside its linearization, :mod:`reglab.model.linearity`), their specs and
+  metrics, and the default controller, a
+  :class:`reglab.controllers.ObserverStateFeedback` designed from MuJoCo's
+  linearization at ``upright``.
+* :class:`PendulumLab`: the lab ``pendulum``.
 
-    J theta'' = (H / 2) m g sin(theta) + U                theta from the upward vertical
-
-Only theta is measured, with uniform noise in [-w/2, w/2] (the thesis: random
-numbers in [-0.5, 0.5], scaled), so theta' is estimated by an observer.
-
-Parameter sets
---------------
-``thesis``
-    m = 1 kg, H = 2 m, J = 4/3 kg m^2, g = 1 m/s^2.  The thesis writes its
-    equation without g and its numbers fit ``H m / (2 J) = 1 / J = 0.75``:
-    a uniform rod (J = m H^2 / 3) under g = 1.
-``physical``
-    The same rod under g = 9.81 m/s^2.
-
-Controller (the default)
-------------------------
-:class:`reglab.controllers.ObserverStateFeedback`, designed from the MuJoCo model's
-own linearization at the upright: LQ with the thesis's weights Q1 =
-diag(1000, 1000), Q2 = 1 on the sampled continuous cost, the static prefilter
-l0 of (3.6), and a discrete Kalman observer with process noise entering as an
-angular acceleration (N = [0, 1]^T, intensity ``process_noise``, by default the
-thesis's R1 = 0.01) and the true per-sample measurement variance
-``R2 = w^2 / 12``.  The continuous LQ gain from the same linearization is the
-thesis's L = [32.6386, 32.9702]; the discrete gain at 100 Hz is lower
-(about [29.1, 29.4] under ``thesis``) because holding the input for 10 ms
-costs more than the continuous law assumes.
-
-The thesis's Kalman gain
-------------------------
-The thesis publishes K = [4.07122, 11.0499] "for R1 = 0.01, R2 = 0.01".  No
-Kalman filter of this model gives it: with C = [1, 0], the (1, 1) entry of the
-filter Riccati equation (3.5) reads ``2 p12 + (N R1 N^T)_11 = p11^2 / R2``, i.e.
-``(N R1 N^T)_11 = R2 (k1^2 - 2 k2) = R2 (16.575 - 22.100) < 0``, impossible
-for a covariance.  The published K is instead reproduced (to 2e-5) by the
-*control* form (3.10) solved with A where the filter needs A^T, B = C^T,
-N = [0, 1]^T and R1 / R2 = 100, i.e. ``SolveARES[A, C^T, N^T, R1, R2]``
-instead of ``SolveARES[A^T, C^T, N^T, R1, R2]`` -- a transposition slip.  Its
-observer happens to be stable (poles -2.036 +- 2.481 i); the correct
-continuous Kalman gain for the same N and ratio is K = [4.6429, 10.7781].
-reglab computes its gain from its own model and checks it by the Riccati
-residual and the observer's poles (``tests/test_pendulum.py``).
-
-Scenario ``balance`` and its spec (reglab's choice)
----------------------------------------------------
-Start tilted at theta = 0.1 rad at rest, regulate to upright, then at t = 4 s
-step the reference to 0.2 rad (small: the MuJoCo pendulum is nonlinear, where
-the thesis's fig 3.7 used r = 3 on the linear model); run 14 s.  The
-measurement noise is 0.005 rad wide (+-0.14 degrees).  The spec:
-
-* ``settling_time`` <= 6 s: the 2 % band of the reference step (4 mrad) on
-  the true angle, measured from the step.  The thesis's weights put a slow
-  closed-loop pole at -1 rad/s, so about 4 s; over 40 seeds the largest was
-  4.6 s, noise pushing the angle back out of the band;
-* ``steady_state_error`` <= 4e-3 rad (2 % of the step): ``|mean(r - theta)|``
-  over the last 3 s.  The linear design promises zero; the nonlinear plant
-  leaves ``r (H m g / 2) (1 - sin(r) / r) / l0`` (4.5e-4 rad under
-  ``physical``), which a test checks against the noise-free run;
-* ``estimate_error_rms`` <= 0.03 rad/s: RMS error of the angular-velocity
-  estimate (the unmeasured state) after the first second; the observer
-  starts from the first measurement;
-* ``peak_torque`` <= 10 N m, half the actuator's range of +-20 N m, so the
-  loop never relies on saturation.
-
-Scenario ``linear-vs-nonlinear`` (thesis chapter 4: how far does the linear model hold?)
------------------------------------------------------------------------------------------
-The rod is released at rest 0.2 rad from hanging straight down, no torque,
-beside the linearization at ``hanging`` (``theta'' = -(H m g / 2 J) theta``)
-started from the same deviation, for two periods of the small-angle swing
-(:mod:`reglab.model.linearity`).  The report is the linearization error
-``max |theta - theta_lin| / max |theta_lin - pi|`` against amplitude: it grows
-like ``a^2`` (the swing's period lengthens, ``sin`` has no quadratic term),
-0.69 a^2 over two periods, so the linear model stays within 10 % up to
-0.38 rad (22 degrees), whatever g, m or H (time scales with the period).
-``tests/test_linear_vs_nonlinear.py`` checks the MuJoCo swing and that limit
-against the exact solution in Jacobi elliptic functions.
+The physics, the parameter sets' sources, the design, the scenarios' specs and
+where the thesis differs (its Kalman gain among them): docs/labs/pendulum.md.
 """
 
 from __future__ import annotations
@@ -138,7 +78,7 @@ class PendulumPhysics(Physics):
 
 @dataclass(frozen=True)
 class PendulumParameters(Parameters):
-    """The pendulum's parameters; the defaults are the thesis's (see the module docstring)."""
+    """The pendulum's parameters; the defaults are the set ``thesis`` (docs/labs/pendulum.md)."""
 
     m: float = quantity(1.0, "kg", "pendulum mass", group="plant", low=1e-6, high=1e4)
     H: float = quantity(2.0, "m", "pendulum length, hinge to tip", group="plant", low=1e-3, high=100.0)

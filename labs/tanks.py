@@ -1,92 +1,29 @@
 """Lab 4: the four-tank process under LQ state feedback on a Kalman observer (thesis 3.5).
 
-Four coupled tanks and two pumps (``assets/mjcf/tanks.xml``, dynamics in the C
-plugin ``reglab.fourtank``)::
+Two pumps feed four coupled tanks (``assets/mjcf/tanks.xml``); the nonlinear
+equations (3.11) are reglab's C plugin ``reglab.fourtank``, whose four levels
+are the act states of the two pump actuators.  Only x1, x2 are measured.
 
-    dx1/dt = -a1/A1 sqrt(2 g x1) + a3/A1 sqrt(2 g x3) + gamma1 k1/A1 u1
-    dx2/dt = -a2/A2 sqrt(2 g x2) + a4/A2 sqrt(2 g x4) + gamma2 k2/A2 u2
-    dx3/dt = -a3/A3 sqrt(2 g x3) + (1 - gamma2) k2/A3 u2
-    dx4/dt = -a4/A4 sqrt(2 g x4) + (1 - gamma1) k1/A4 u1                      (3.11)
+* :class:`TanksParameters`: the tanks, pumps, valves, noise, design weights
+  and scenario settings; :class:`TanksLab` names the parameter sets
+  ``thesis``, ``johansson-minimum-phase`` and ``johansson-non-minimum-phase``.
+* :func:`tank_dynamics`: (3.11) in Python, the reference the plugin is tested
+  against; :func:`levels_for_pumps` and :func:`pumps_for_levels`: the
+  operating point for given pump voltages or given lower levels.
+* :class:`TanksPlant`: the MuJoCo model at its operating point ``x0`` (pumps
+  at ``u0``), its ports and the analytic linearization there;
+  :class:`TanksPhysics` names the levels and the pump flows.
+* :class:`TanksTask`: the scenarios ``operating-point``, ``far``, ``integral``
+  (a :class:`TanksScenario` with integral action) and ``linear-vs-nonlinear``,
+  their metrics and spec; the default controller, an
+  :class:`reglab.controllers.ObserverStateFeedback` (LQ on a Kalman observer,
+  designed at x0); the thesis's Kalman gain as the thesis computed it; the
+  observer's frequency response.
+* :class:`TanksPresentation`: the panels, and in the recording the water in
+  each tank and the observer's frequency response.
 
-Only the lower levels x1, x2 are measured (with uniform noise); a Kalman
-observer estimates all four and the controller acts in deviation coordinates
-around the operating point (x0, u0).
-
-Parameter sets
---------------
-``thesis``
-    a_i/A_i = 0.02, gamma = 0.3, k_i/A_i = 0.1, g = 9.81, pumps at u0 = [1, 1]:
-    the operating point x0 = [1.27421, 1.27421, 0.624363, 0.624363] and the
-    linearization (3.12).  The thesis gives only the ratios, so A_i = 1.  With
-    gamma1 + gamma2 = 0.6 < 1 this set is non-minimum phase (a zero at
-    +0.0747 rad/s), which the thesis does not mention.
-``johansson-minimum-phase`` / ``johansson-non-minimum-phase``
-    Johansson's P- and P+ (his cm converted to m): gamma1 + gamma2 > 1 puts both
-    transmission zeros in the left half plane, gamma1 + gamma2 < 1 one in the
-    right.  Their operating points are computed from their pump voltages
-    (3.00 V, 3.15 V) by :meth:`TanksLab.levels_for_pumps`; Johansson's paper
-    lists measured levels (12.4, 12.7, 1.8, 1.4 cm for P-), which differ from
-    his model's by a few percent, and so from ours.
-
-The thesis's design, reproduced and corrected
----------------------------------------------
-LQ with Q1 = 1000 I on z = [x1, x2] (M = C) and Q2 = I, and the prefilter
-``Lr = (M (B L - A)^-1 B)^-1``, give the thesis's L and Lr to 1e-5 from the
-MuJoCo model's own linearization.  Its Kalman gain K (every entry of the top
-two rows 0.687759, of the bottom two 0.0262125) "for noise matrices not
-stated" is reproduced to 1e-6 by ``SolveARES[A, C^T, N^T, R1, R2]`` with
-N = [1, 1, 0, 0]^T, R1 = 1, R2 = I: the same transposition slip as in Lab 3 (the
-filter equation needs A^T there).  The correct Kalman gain for that noise
-model (``reglab.analysis.kalman`` with the same N, R1, R2) has the same top rows,
-0.687759, and zeros below: noise on the lower tanks tells nothing about the
-upper ones, which drain into them.  ``tests/test_tanks.py`` checks both claims.
-
-The default controller is :class:`reglab.controllers.ObserverStateFeedback` at 1 Hz
-(closed-loop poles of the thesis's design at -0.075 ... -0.95 rad/s): discrete
-LQ on the sampled continuous cost with the thesis's weights, the static
-prefilter, and a discrete Kalman observer with process noise on every level
-(N = I, intensity ``process_noise`` = 1e-5 m^2/s) and the true per-sample
-measurement variance.  That observer is low-pass from the measured levels to
-the estimates (thesis fig 3.9; the lab computes its frequency response and
-stores it in the recording under ``/observer_frequency_response``).
-
-Scenarios and their spec (reglab's choice)
-------------------------------------------
-All start from empty tanks (Modelica's default start values, which the
-thesis's figures 3.12-3.13 appear to use) and run 600 s.
-
-``operating-point``
-    r = x0[:2] (1.27421 in the thesis's set): the levels converge to it (fig 3.12).
-``far``
-    r = 4 (fig 3.13): the controller designed at x0 leaves a static error
-    because its observer's linear model is wrong this far from x0 and biases
-    the estimates it feeds back: 1.1 % with the default observer, 1.21 % with
-    the thesis's own L, Lr and K (``tests/test_tanks.py`` solves for that
-    equilibrium), and more the more the observer trusts its model (5.8 % at
-    process_noise = 1e-7).  The thesis calls it "fairly large"; it is about a
-    percent.  The spec is the same as everywhere -- and this scenario fails it,
-    on purpose: the error is reported as the metric ``static_error``, not hidden.
-``integral``
-    r = 4 with integral action on the measured levels (the LQ design augmented
-    with the integrals of r - y, weight ``integral_weight``): the error goes
-    to zero with the pumps inside their range.
-
-The physics steps with RK4 at 1 s (``timestep``): 1e-7 m accurate away from
-empty tanks, 2e-3 m at worst during a start from empty, where the outflow's
-square root has an infinite slope (``--set timestep=0.1``: 7e-5 m).
-
-``linear-vs-nonlinear``
-    How far from x0 the linearization (3.12) holds (thesis chapter 4;
-    :mod:`reglab.model.linearity`): all four levels start at ``(1 + a) x0`` with the
-    pumps held at u0, beside the linearized model from the same deviation.
-    The error is first order in a (the square root is not symmetric about
-    x0): 9e-4 at a = 0.01; the linear model stays within 10 % up to a = 1.49
-    (levels 2.5 x0), and at fig 3.13's r = 4 (a = 2.14) it is off by 13 %.
-
-Spec (the control scenarios): ``static_error`` (largest |r - x| of x1, x2 over the last 60 s, in % of
-r) <= 0.2 %; ``settling_time`` (both levels inside 2 % of r) <= 300 s;
-``pump_margin`` (smallest distance of the final pump voltages from their
-limits) >= 0.05 V, i.e. the loop does not end saturated.
+The physics, the parameter sets' sources, the design, the scenarios' specs
+and where the thesis differs: docs/labs/tanks.md.
 """
 
 from __future__ import annotations
@@ -540,7 +477,7 @@ class TanksTask(Task["TanksParameters"]):
     def thesis_kalman_gain(self) -> np.ndarray:
         """The thesis's published K, as it computed it: ``SolveARES[A, C^T, N^T, R1, R2]`` (A, not A^T).
 
-        N = [1, 1, 0, 0]^T, R1 = 1, R2 = I; see the module docstring.
+        N = [1, 1, 0, 0]^T, R1 = 1, R2 = I; why it is the thesis's: docs/labs/tanks.md.
         """
         A, _, C = self.plant.analytic_linearization()  # type: ignore[attr-defined]
         N = np.array([[1.0], [1.0], [0.0], [0.0]])

@@ -1,46 +1,20 @@
 """Modelling illustration (thesis 2.4, fig 2.4): two masses and a spring, an acausal connection, in MuJoCo.
 
-Two carts on rails joined by a spring (``assets/mjcf/two_masses.xml``); a
-force F pushes cart 1::
+:class:`TwoMassesPlant` edits ``assets/mjcf/two_masses.xml`` to the
+parameters (:class:`TwoMassesParameters`, set ``default``): two carts on
+slide joints joined by a spring tendon, a force pushing cart 1.  The plant
+also gives the exact solution of the linear equations by eigenmodes
+(:meth:`TwoMassesPlant.to_modes`, :meth:`~TwoMassesPlant.from_modes` and
+:meth:`~TwoMassesPlant.analytic_step`, exact for a force held over a step),
+which its derived signals put beside MuJoCo's run with the energy and the
+force's work.  :class:`TwoMassesTask` defines the open-loop scenario ``push``
+and its metrics; :class:`TwoMassesPresentation` and :class:`TwoMassesLab`
+complete the lab.  :func:`delayed_coupling` simulates the carts the
+block-diagram way, as two causal blocks with the loop broken by a one-step
+delay, and reports what that costs (:class:`DelayedCoupling`).
 
-    m1 x1'' = F - Ff,     m2 x2'' = Ff,     Ff = K (L - (x2 - x1))
-
-The thesis's point: in Modelica (and in MuJoCo, where the spring is a tendon
-whose force acts on both carts in the same step) the two masses affect each
-other *at the same instant*; a block-diagram tool that models each mass as its
-own causal block must break the loop with a one-step delay, so cart 1 is
-updated with cart 2's old position.  :func:`delayed_coupling` simulates that
-way and shows the price: action and reaction no longer cancel within a step,
-so momentum and energy drift, first order in the step.
-
-The analytic solution (eigenmodes)
-----------------------------------
-With the total mass ``M = m1 + m2``, the centre of mass ``p = (m1 x1 + m2 x2) / M``
-and the spring's stretch ``s = x2 - x1 - L``::
-
-    p'' = F / M                               (rigid-body mode: eigenvalue 0, twice)
-    s'' + w^2 s = -F / m1,   w^2 = K M / (m1 m2)   (oscillation: eigenvalues +-j w)
-    x1 = p - m2 (L + s) / M,   x2 = x1 + L + s
-
-Both are solved exactly over each control sample for the held force
-(:meth:`TwoMassesLab.analytic_step`), so the comparison has no integration
-error on the analytic side.
-
-Parameter set ``default`` (the thesis gives no numbers): m1 = 1 kg,
-m2 = 2 kg, K = 100 N/m, L = 0.5 m (w = 12.25 rad/s, period 0.513 s);
-RK4 at 1 ms.
-
-Scenario ``push`` (open loop)
------------------------------
-F = 10 N for 1 s, then nothing until 3 s (the carts coast, oscillating about
-their common centre of mass).  Spec: ``position_error`` (largest
-|x - x_analytic| of both carts) <= 1e-6 m (RK4's error is ~1e-9 m here; the
-bound leaves room for a coarser time step); ``energy_error`` (largest
-|E - W| over the largest E, E the kinetic plus spring energy, W the work done
-by F) <= 1e-6; ``frequency_error`` (relative error of the oscillation
-frequency measured from the stretch's zero crossings while coasting, against
-w) <= 1e-3 (linear interpolation of the crossings between 10 ms samples is
-good to ~1e-5).
+The equations, the eigenmodes, the scenario's spec and what the delay
+costs: docs/labs/two_masses.md.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The catalogue of bad inputs and faults: each is a clean refusal, and nothing already recorded is touched.
 
-One row per case: the command line (run in a scratch folder holding a reference recording
+One row per case: the command line (run in a scratch folder holding an earlier recording
 ``runs/pendulum.rrd`` and the controllers below), the exit status it must give, words its one line must
 hold, and the files that must come out byte for byte as they went in.  A command that exits 2 prints
 exactly one line on stderr and no traceback; one that exits 1 ran and failed its spec.  Add a row with

@@ -78,7 +78,7 @@ def test_list_one_lab_prints_its_ports_as_tables(capsys):
             "range": "[-20, 20] N m",
             "description": "hinge torque U",
             "actuator": "torque",
-            "reference": "absolute",
+            "variable": "absolute",
             "operating_value": 0.0,
         }
     ]

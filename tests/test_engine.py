@@ -1,6 +1,6 @@
 """The lock-step engine (reglab.simulation.engine): each member is, bit for bit, the single run with its settings.
 
-The reference is :func:`reglab.run` with the member's overrides, true plant, initial states and seed.  The
+Each member is compared with :func:`reglab.run` with the member's overrides, true plant, initial states and seed.  The
 members are drawn as ``reglab check`` draws its variations (the lab's declared plant spread, initial-state
 bands and noise seeds), plus parameter values the controller is told, so every lab's batch runs members
 whose models, plugin configs, designs and noise all differ.

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from conftest import cli
 from reglab.analysis import ReglabError, lti_step_info, observable_canonical_form
-from reglab.labs.feedforward import STEP_TIME, FeedforwardLab, naive_feedforward
+from reglab.labs.feedforward import PLANT_DEN, PLANT_NUM, STEP_TIME, FeedforwardLab, _pid_polynomials, naive_feedforward
 from rerun.chunk import RrdReader
 
 import reglab
@@ -60,6 +60,41 @@ def test_plant_pid_and_reference_model_realize_spec_transfer_functions():
         assert np.max(np.abs(control.minreal(difference, verbose=False).num[0][0])) < 1e-9
     assert np.allclose(lab.task.pid().D, [[7.11]], atol=1e-12)  # kp + kd / tf: F is biproper too
     assert list(lab.plant.system.state_labels) == ["x1", "x2", "x3"] and np.array_equal(lab.plant.system.C, [[1, 0, 0]])
+
+
+def relative_difference(X, Y):
+    """max |X - Y| over max |Y|: 0 for two zero matrices."""
+    X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
+    return float(np.max(np.abs(X - Y), initial=0.0) / max(float(np.max(np.abs(Y), initial=0.0)), 1e-300))
+
+
+def test_observable_canonical_form_agrees_with_python_controls_observable_form():
+    cases = [
+        (PLANT_NUM, PLANT_DEN),
+        _pid_polynomials(1.51, 5.33, 0.56, 0.1),
+        ([100.0], [1.0, 20.0, 100.0]),
+        FeedforwardLab().task.feedforward_polynomials(),
+    ]
+    rng = np.random.default_rng(3)
+    for degree, biproper in ((2, False), (3, True), (5, False), (4, True)):
+        den = [rng.uniform(0.5, 2.0), *rng.uniform(0.5, 5.0, degree)]
+        cases.append((list(rng.standard_normal(degree + biproper)), den))
+    for num, den in cases:
+        ours = observable_canonical_form(num, den)
+        theirs, _ = control.observable_form(control.tf2ss(list(num), list(den)))
+        for name in "ABCD":
+            assert relative_difference(getattr(ours, name), getattr(theirs, name)) <= 1e-9, (num, den, name)
+
+
+def test_observable_canonical_form_keeps_a_cancelling_pole_zero_pair():
+    # (s + 1) / ((s + 1)(s + 2)): python-control's route needs an observable realization to start from.
+    with pytest.raises(ValueError, match="singular"):
+        control.observable_form(control.tf2ss([1, 1], [1, 3, 2]))
+    ours = observable_canonical_form([1, 1], [1, 3, 2])
+    assert ours.nstates == 2 and np.linalg.matrix_rank(control.obsv(ours.A, ours.C)) == 2
+    assert np.linalg.matrix_rank(control.ctrb(ours.A, ours.B)) == 1  # the cancelled mode s = -1
+    for s_ in (0.3, 2.0j, -5.0):
+        assert complex(ours(s_)) == pytest.approx(1 / (s_ + 2), rel=1e-12)
 
 
 def test_observable_canonical_form_refuses_what_has_no_realization():

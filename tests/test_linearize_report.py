@@ -9,13 +9,15 @@ from __future__ import annotations
 import cmath
 import json
 import math
+import warnings
 
 import control
 import numpy as np
 import pytest
 from conftest import cli
-from reglab.analysis.report import bode_figure, invariant_zeros, linear_report, minimal_realization
+from reglab.analysis import bode_figure, invariant_zeros, linear_report, minimal_realization
 
+import reglab
 from reglab.errors import ReglabError
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -268,6 +270,37 @@ def test_bode_writes_a_png(capsys, tmp_path):
     assert f"Bode plot: {path} (4 of 4 input-output pairs" in out
     code, out, _ = cli(capsys, "linearize", "dc_motor", "--bode", str(tmp_path / "m.png"), "--json")
     assert code == 0 and json.loads(out)["bode"]["pairs"] == [["voltage", "omega"]]
+
+
+def resolvent_response(sys, w, dt=None):
+    """D + C (zI - A)^-1 B at z = j w (continuous) or exp(j w dt): the formula bode_figure once looped over."""
+    A, B, C, D = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (sys.A, sys.B, sys.C, sys.D))
+    z = 1j * w if dt is None else np.exp(1j * w * dt)
+    return np.stack([D + C @ np.linalg.solve(zk * np.eye(len(A)) - A, B) for zk in z], axis=-1)
+
+
+@pytest.mark.parametrize("dt", [None, 1.0])
+def test_bode_response_is_the_resolvent_formula(tmp_path, dt):
+    """python-control's frequency_response (bode_figure's) against D + C (zI - A)^-1 B, MIMO tanks."""
+    sys = reglab.load_lab("tanks").linearize()
+    if dt is not None:
+        sys = control.c2d(sys, dt)
+    assert sys.ninputs == 2 and sys.noutputs == 2
+    top = 10.0 if dt is None else math.pi / dt  # discrete: up to the Nyquist frequency, z = exp(j w dt)
+    w = np.logspace(-4, math.log10(top), 300)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="__call__: evaluation above Nyquist frequency")
+        response = np.asarray(control.frequency_response(sys, w).frdata)
+    expected = resolvent_response(sys, w, dt)
+    assert response.shape == expected.shape == (2, 2, len(w))
+    error = np.abs(response - expected).max(axis=(0, 1))
+    assert np.all(error <= 1e-9 * np.abs(expected).max(axis=(0, 1)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning, however the top of the default range (pi/dt) rounds
+        plot = bode_figure(sys, tmp_path / "tanks.png", input_units=["V", "V"], output_units=["m", "m"])
+    assert (tmp_path / "tanks.png").read_bytes()[:8] == PNG_SIGNATURE
+    assert len(plot.pairs) == 4 and not plot.skipped
+    assert dt is None or plot.omega[1] == pytest.approx(math.pi / dt)
 
 
 def test_bode_skips_pairs_with_zero_gain(tmp_path):

@@ -123,7 +123,7 @@ def test_reordering_the_sensors_or_actuators_in_the_mjcf_changes_nothing_a_contr
 def test_a_deviation_input_is_its_operating_value_plus_what_the_controller_returns():
     class OffsetPlant(PendulumPlant):
         def make_inputs(self):
-            return (InputPort("torque", "N m", "hinge torque U", reference="deviation", operating_value=0.3),)
+            return (InputPort("torque", "N m", "hinge torque U", variable="deviation", operating_value=0.3),)
 
     class Offset(PendulumLab):
         plant_type = OffsetPlant

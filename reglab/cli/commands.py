@@ -379,7 +379,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
             for port in ports:
                 what = port["description"]
                 if kind == "inputs":
-                    absolute = port["reference"] == "absolute"
+                    absolute = port["variable"] == "absolute"
                     what += " (absolute)" if absolute else f" (deviation from {port['operating_value']:g})"
                 if kind == "outputs" and port["noise_width"]:
                     what += f" (noise uniform, width {port['noise_width']:g})"
@@ -546,7 +546,7 @@ def _cmd_figures(args) -> int:
 def _cmd_linearize(args) -> int:
     import numpy as np
 
-    from reglab.analysis.report import bode_figure, linear_report, soft_constraint_modes
+    from reglab.analysis import bode_figure, linear_report, soft_constraint_modes
     from reglab.model.registry import load_lab
 
     lab = load_lab(args.lab, args.params, _overrides(args.set))

@@ -243,9 +243,9 @@ class PlantModel(Generic[P]):
     @property
     def input_offsets(self) -> np.ndarray | None:
         """What the runner adds to a controller's inputs (deviation inputs' operating values); None if all absolute."""
-        if all(p.reference == "absolute" for p in self.inputs):
+        if all(p.variable == "absolute" for p in self.inputs):
             return None
-        return np.array([p.operating_value if p.reference == "deviation" else 0.0 for p in self.inputs])
+        return np.array([p.operating_value if p.variable == "deviation" else 0.0 for p in self.inputs])
 
     def measurement_noise(self, rng: np.random.Generator, n_samples: int) -> np.ndarray:
         """Noise to add to the outputs at each sample: uniform in [-w/2, w/2] per output."""

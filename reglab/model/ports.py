@@ -111,7 +111,7 @@ class StatePort(Port):
 
 @dataclass(frozen=True)
 class InputPort(Port):
-    """An actuator's control: its range is the actuator's, ``reference`` says what the controller's value means.
+    """An actuator's control: its range is the actuator's, ``variable`` says what the controller's value means.
 
     ``actuator`` names the MuJoCo actuator (the port's own name when empty): the runner writes each
     input into ``ctrl`` by that name.  ``absolute``: the value is applied as it is.  ``deviation``:
@@ -119,19 +119,19 @@ class InputPort(Port):
     """
 
     actuator: str = ""
-    reference: Literal["absolute", "deviation"] = "absolute"
+    variable: Literal["absolute", "deviation"] = "absolute"
     operating_value: float = 0.0
     kind: ClassVar[str] = "input"
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.reference not in ("absolute", "deviation"):
-            raise ValueError(f"input {self.name}: reference must be 'absolute' or 'deviation'")
+        if self.variable not in ("absolute", "deviation"):
+            raise ValueError(f"input {self.name}: variable must be 'absolute' or 'deviation'")
 
     @property
     def meaning(self) -> str:
         """``absolute``, or ``deviation from 1 V``."""
-        if self.reference == "absolute":
+        if self.variable == "absolute":
             return "absolute"
         return f"deviation from {self.operating_value:g}{f' {self.unit}' if self.unit else ''}"
 
@@ -139,7 +139,7 @@ class InputPort(Port):
         return {
             **super().to_dict(),
             "actuator": self.actuator or self.name,
-            "reference": self.reference,
+            "variable": self.variable,
             "operating_value": self.operating_value,
         }
 

@@ -1,14 +1,13 @@
-"""Set-up work done once per sweep: designs and linearizations reused across members.
+"""Set-up work done once per sweep: designs reused across members.
 
-A sweep's members often differ only where a design does not look: a gain sweep changes the LQ
-weights but not the plant, so every member linearizes the same model at the same operating point
-and designs the same Kalman filter.  Inside :func:`design_memo` (the engine opens one per call of
-:func:`reglab.simulation.engine.run_members`), the functions decorated with :func:`memoized` remember their
-results by the exact values of their arguments (arrays and models by their bytes) and hand each
-caller a deep copy.  The functions are deterministic (one BLAS thread), so a remembered result is
-the one a new computation would give, bit for bit; outside a memo, nothing changes.
-:func:`made_once` does the same for what a lab makes from its own parameters (its compiled model,
-its definition), keyed by the values of the parameters it was seen to read.
+A sweep's members often differ only where a design does not look: a gain sweep changes the LQ weights
+but not the plant, so every member designs the same Kalman filter for the same plant (the plant model
+and its linearization are shared by the set-up itself, :class:`reglab.simulation.run.SetupCache`).
+Inside :func:`design_memo` (the engine opens one per call of
+:func:`reglab.simulation.engine.run_members`), the functions decorated with :func:`memoized` remember
+their results by the exact values of their arguments (arrays and models by their bytes) and hand each
+caller a deep copy.  The functions are deterministic (one BLAS thread), so a remembered result is the
+one a new computation would give, bit for bit; outside a memo, nothing changes.
 """
 
 from __future__ import annotations

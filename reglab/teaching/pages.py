@@ -83,7 +83,7 @@ def lab_tables(lab: Lab[Any]) -> str:
         for port in ports:
             what = port["description"]
             if kind == "inputs":
-                absolute = port["reference"] == "absolute"
+                absolute = port["variable"] == "absolute"
                 what += " (absolute)" if absolute else f" (deviation from {port['operating_value']:g})"
             if kind == "outputs" and port["noise_width"]:
                 what += f"; noise uniform, width {port['noise_width']:g} {port['unit']}".rstrip()
