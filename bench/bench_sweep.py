@@ -14,26 +14,44 @@ From the one-thread numbers it derives the per-step cost of the physics and the 
 cost of the Python around it, and projects what W processes on a 16-core machine would reach if they
 scaled perfectly (an upper bound: memory bandwidth and turbo clocks make real machines scale less).
 
+Then the targets, each a ratio of the engine on 2 threads over sequential ``reglab.run`` calls of the
+same members, measured one after the other in this process (best of ``--repeat`` each):
+
+- seed sweeps: the pendulum at B = 64 (target 2x) and the tanks at B = 256 (target 5x);
+- parameter sweeps, where each value is its own lab, design and (for a plugin's config) model: the
+  pendulum's LQ weight ``q_theta`` at 16 values x 2 seeds (target 2x) and the tanks' valve split
+  ``gamma1`` at 32 values x 2 seeds (target 5x).
+
+``--baseline DIR`` measures the targets again in another checkout's virtual environment (this file run by
+``DIR/.venv/bin/python``), right after this one's: before and after in one run.
+
     python bench/bench_sweep.py [--labs pendulum tanks] [--members 64 256] [--sequential 16 64] [--repeat 3]
+                                [--targets-only] [--baseline /path/to/older/checkout]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import mujoco
 import mujoco.batch
 import numpy as np
 
 import reglab
-from reglab.model.registry import load_lab
-from reglab.simulation.engine import Member, run_members
-from reglab.simulation.plants import MujocoSingle
-from reglab.simulation.run import prepare
 from reglab.threads import one_blas_thread
+
+try:
+    from reglab.simulation.engine import Member, run_members
+except ImportError:  # a 0.2 checkout, measured with --baseline: the targets only
+    from reglab.engine import Member, run_members  # type: ignore[no-redef]
 
 
 def best_of(function: Callable[[], object], repeat: int) -> float:
@@ -48,12 +66,16 @@ def best_of(function: Callable[[], object], repeat: int) -> float:
 
 def ceiling(lab_name: str, members: int, nthread: int) -> Callable[[], None]:
     """The open-loop physics of ``members`` rollouts: the same models, steps per tick and ticks."""
+    from reglab.model.registry import load_lab
+    from reglab.simulation.plants import MujocoSingle
+    from reglab.simulation.run import prepare
+
     lab = load_lab(lab_name)
     setup = prepare(lab_name)
     ticks, nstep = setup.episode.n_samples, setup.connection.nstep
     model = lab.mujoco_model()
     state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
-    plant = MujocoSingle(model, lab.output_map(), ctrl_index=lab.input_order())
+    plant = MujocoSingle(model, lab.plant.output_map(), ctrl_index=lab.plant.input_order())
     plant.reset(0, setup.episode.initial_state(), setup.episode.initial_control())
     mujoco.mj_getState(model, plant.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)  # type: ignore[attr-defined]
 
@@ -70,6 +92,8 @@ def ceiling(lab_name: str, members: int, nthread: int) -> Callable[[], None]:
 
 def measure(lab: str, B: int, n_seq: int, repeat: int) -> None:
     """Print one lab's rates, ratios and costs."""
+    from reglab.simulation.run import prepare
+
     members = [Member(seed=s) for s in range(B)]
     setup = prepare(lab)
     ticks, nstep = setup.episode.n_samples, setup.connection.nstep
@@ -103,16 +127,86 @@ def measure(lab: str, B: int, n_seq: int, repeat: int) -> None:
     print()
 
 
+#: The targets: (label, lab, members, how many of them run sequentially, target ratio).
+def targets() -> list[tuple[str, str, list[Any], int, float]]:
+    gamma1 = np.linspace(0.2, 0.4, 32)  # about the default 0.3, the plant minimum-phase throughout
+    q_theta = np.geomspace(100.0, 10_000.0, 16)  # two decades about the default 1000 1/rad^2
+    return [
+        ("pendulum, 64 seeds", "pendulum", [Member(seed=s) for s in range(64)], 16, 2.0),
+        ("tanks, 256 seeds", "tanks", [Member(seed=s) for s in range(256)], 64, 5.0),
+        (
+            "pendulum, 16 q_theta x 2 seeds",
+            "pendulum",
+            [Member(overrides={"q_theta": float(v)}, seed=s) for v in q_theta for s in (0, 1)],
+            32,
+            2.0,
+        ),
+        (
+            "tanks, 32 gamma1 x 2 seeds",
+            "tanks",
+            [Member(overrides={"gamma1": float(v)}, seed=s) for v in gamma1 for s in (0, 1)],
+            64,
+            5.0,
+        ),
+    ]
+
+
+def measure_targets(repeat: int) -> list[dict[str, Any]]:
+    """Each target's sequential and 2-thread engine rates (rollouts per second) and their ratio."""
+    out = []
+    with one_blas_thread():
+        for label, lab, members, n_seq, target in targets():
+            reglab.run(lab)  # warm: the plugins loaded, the lab's module imported
+            first = members[:n_seq]
+
+            def sequential(first: list[Any] = first, lab: str = lab) -> None:
+                for m in first:
+                    reglab.run(lab, overrides=dict(m.overrides) or None, seed=m.seed)
+
+            seq = n_seq / best_of(sequential, repeat)
+            engine = len(members) / best_of(lambda m=members, lab=lab: run_members(lab, m, nthread=2), repeat)
+            out.append({"label": label, "sequential": seq, "engine": engine, "ratio": engine / seq, "target": target})
+    return out
+
+
+def print_targets(name: str, rows: list[dict[str, Any]]) -> None:
+    print(f"targets, {name}: engine on 2 threads against sequential reglab.run, rollouts per second")
+    for r in rows:
+        verdict = "met" if r["ratio"] >= r["target"] else "NOT met"
+        print(
+            f"  {r['label']:<32} sequential {r['sequential']:7.1f}/s  engine {r['engine']:7.1f}/s  "
+            f"{r['ratio']:5.2f}x  (>= {r['target']:g}x: {verdict})"
+        )
+    print()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--labs", nargs="+", default=["pendulum", "tanks"])
     parser.add_argument("--members", nargs="+", type=int, default=[64, 256], help="members per lab")
     parser.add_argument("--sequential", nargs="+", type=int, default=[16, 64], help="sequential runs per lab")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--targets-only", action="store_true", help="only the target ratios")
+    parser.add_argument("--baseline", type=Path, help="another checkout whose target ratios to measure too")
+    parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)  # how --baseline reads them
     args = parser.parse_args()
+    if args.json:
+        print(json.dumps(measure_targets(args.repeat)))
+        return
     print(f"reglab sweep benchmark: {os.cpu_count() or 1} CPUs here; best of {args.repeat}; rollouts per second\n")
-    for lab, B, n_seq in zip(args.labs, args.members, args.sequential, strict=True):
-        measure(lab, B, n_seq, args.repeat)
+    if not args.targets_only:
+        for lab, B, n_seq in zip(args.labs, args.members, args.sequential, strict=True):
+            measure(lab, B, n_seq, args.repeat)
+    print_targets("this checkout", measure_targets(args.repeat))
+    if args.baseline is not None:
+        python = args.baseline / ".venv" / "bin" / "python"
+        if not python.exists():
+            sys.exit(f"bench_sweep: --baseline {args.baseline} has no .venv/bin/python; install that checkout first")
+        command = [str(python), __file__, "--json", "--repeat", str(args.repeat)]
+        done = subprocess.run(command, capture_output=True, text=True)
+        if done.returncode != 0:
+            sys.exit(f"bench_sweep: the baseline failed: {done.stderr.strip().splitlines()[-1:]}")
+        print_targets(str(args.baseline), json.loads(done.stdout))
 
 
 if __name__ == "__main__":

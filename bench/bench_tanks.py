@@ -50,7 +50,7 @@ def best_of(repeat, fn):
 def open_loop(repeat: int) -> None:
     lab = TanksLab("thesis")
     p, u = lab.params, np.array([1.3, 0.8])
-    x_start = 0.5 * lab.x0
+    x_start = 0.5 * lab.plant.x0
     f = tank_dynamics(p)
     t_eval = np.arange(1.0, T_END + 1.0)
     exact = scipy.integrate.solve_ivp(
@@ -105,7 +105,7 @@ def closed_loop(repeat: int, start: str) -> None:
         scenario = base
     else:
         # The same loop away from the square root's infinite slope at an empty tank.
-        initial = {f"x{i + 1}": 0.5 * v for i, v in enumerate(lab.x0)}
+        initial = {f"x{i + 1}": 0.5 * v for i, v in enumerate(lab.plant.x0)}
         scenario = dataclasses.replace(base, name="from-half-x0", initial_state=initial)
         lab.scenarios[scenario.name] = scenario
     t_lab, result = best_of(repeat, lambda: reglab.run(lab, scenario.name, duration=T_END, seed=0))

@@ -33,7 +33,7 @@ from reglab.errors import ReglabError
 from reglab.model.lab import Lab
 from reglab.model.parameters import Parameters, quantity
 from reglab.model.physics import Physics
-from reglab.model.plant import ModelSpec, MujocoPlantModel
+from reglab.model.plant_model import ModelSpec, MujocoPlantModel
 from reglab.model.ports import InputPort, OutputPort, Port, StatePort
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, OpenLoopScenario, Reference, Scenario

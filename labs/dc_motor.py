@@ -33,7 +33,7 @@ from reglab.labs import THESIS_PAGE_SECTIONS
 from reglab.model.lab import Lab
 from reglab.model.parameters import Parameters, choice, quantity
 from reglab.model.physics import Physics
-from reglab.model.plant import ModelSpec, MujocoPlantModel
+from reglab.model.plant_model import ModelSpec, MujocoPlantModel
 from reglab.model.plugins import make_dc_motor
 from reglab.model.ports import InputPort, OutputPort, ReferencePort, StatePort
 from reglab.model.presentation import Presentation

@@ -37,7 +37,7 @@ from reglab.labs import THESIS_PAGE_SECTIONS
 
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
-from reglab.model.lti import LtiPlantModel
+from reglab.model.lti_plant import LtiPlantModel
 from reglab.model.parameters import Parameters, quantity
 from reglab.model.ports import InputPort, Port, ReferencePort, StatePort
 from reglab.model.presentation import Presentation

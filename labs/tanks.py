@@ -44,7 +44,7 @@ from reglab.model.lab import Lab
 from reglab.model.linearity import comparison_scenario
 from reglab.model.parameters import Parameters, quantity
 from reglab.model.physics import Physics
-from reglab.model.plant import ModelSpec, MujocoPlantModel
+from reglab.model.plant_model import ModelSpec, MujocoPlantModel
 from reglab.model.ports import InputPort, OutputPort, Port, ReferencePort, StatePort
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Episode, Reference, Scenario

@@ -39,8 +39,8 @@ from reglab.errors import ControllerError, DivergenceError, ReglabError, Riccati
 _LAZY = {
     "make_environment": "reglab.simulation.env",
     "Lab": "reglab.model.lab",
-    **dict.fromkeys(("ModelSpec", "MujocoPlantModel", "PlantModel"), "reglab.model.plant"),
-    "LtiPlantModel": "reglab.model.lti",
+    **dict.fromkeys(("ModelSpec", "MujocoPlantModel", "PlantModel"), "reglab.model.plant_model"),
+    "LtiPlantModel": "reglab.model.lti_plant",
     **dict.fromkeys(("Task", "Tuning", "Variations", "metric"), "reglab.model.task"),
     "Presentation": "reglab.model.presentation",
     "Physics": "reglab.model.physics",
@@ -51,7 +51,7 @@ _LAZY = {
     **dict.fromkeys(("InputPort", "OutputPort", "Port", "Ports", "ReferencePort", "StatePort"), "reglab.model.ports"),
     **dict.fromkeys(("lab_class", "lab_names", "load_lab"), "reglab.model.registry"),
     **dict.fromkeys(("RunResult", "run", "simulate"), "reglab.simulation.run"),
-    **dict.fromkeys(("SweepResult", "sweep"), "reglab.sweeps.sweep"),
+    **dict.fromkeys(("SweepResult", "sweep"), "reglab.sweeps.study"),
     **dict.fromkeys(("Disturbance", "Episode", "Reference", "Scenario"), "reglab.model.scenario"),
     **dict.fromkeys(
         (
@@ -74,10 +74,10 @@ _SUBPACKAGES = ("analysis", "controllers", "labs")
 
 if TYPE_CHECKING:
     from reglab.model.lab import Lab
-    from reglab.model.lti import LtiPlantModel
+    from reglab.model.lti_plant import LtiPlantModel
     from reglab.model.parameters import Parameters, choice, quantity
     from reglab.model.physics import Physics
-    from reglab.model.plant import ModelSpec, MujocoPlantModel, PlantModel
+    from reglab.model.plant_model import ModelSpec, MujocoPlantModel, PlantModel
     from reglab.model.ports import InputPort, OutputPort, Port, Ports, ReferencePort, StatePort
     from reglab.model.presentation import Presentation
     from reglab.model.registry import lab_class, lab_names, load_lab
@@ -98,7 +98,7 @@ if TYPE_CHECKING:
     from reglab.simulation.env import make_environment
     from reglab.simulation.run import RunResult, run, simulate
     from reglab.simulation.trajectory import Trajectory
-    from reglab.sweeps.sweep import SweepResult, sweep
+    from reglab.sweeps.study import SweepResult, sweep
     from reglab.teaching.check import CheckResult, check
     from reglab.teaching.compare import compare
     from reglab.teaching.grade import grade

@@ -14,7 +14,7 @@ from conftest import cli
 
 from reglab import Lab, Reference, Requirement, Scenario, Spec
 from reglab.cli.commands import main
-from reglab.model.plant import MujocoPlantModel
+from reglab.model.plant_model import MujocoPlantModel
 from reglab.model.task import Task
 
 BROKEN_XML = "<mujoco><worldbody><body name='b'><joint type='hinge'/><geom size='-1'/></body></worldbody></mujoco>"

@@ -11,7 +11,7 @@ from matplotlib.image import imread
 from reglab.analysis import lti_step_info
 
 from reglab.cli.commands import main
-from reglab.plots.figures import FIGURES
+from reglab.plots.thesis_figures import FIGURES
 
 PNG = b"\x89PNG\r\n\x1a\n"
 THESIS = {"3.4", "3.5", "3.9", "3.12", "3.13", "3.19-3.20"}  # the list, and the arm's reach

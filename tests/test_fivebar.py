@@ -261,7 +261,7 @@ def test_small_step_closed_loop_matches_the_linear_model(params):
     tip = np.column_stack([traj["derived.tip_x"], traj["derived.tip_y"]])
     # What is left is the nonlinearity (J, M change over the move), O(step / reach) = 1 % of the step.
     assert np.abs(tip - np.array(model)).max() < 0.01 * np.linalg.norm(step)
-    # And the PID's zero makes the tip overshoot by about a fifth of the move, as the docstring says.
+    # And the PID's zero makes the tip overshoot by about a fifth of the move, as the lab's page says.
     progress = (tip - start) @ step / (step @ step)
     assert 0.15 < progress.max() - 1 < 0.25
 

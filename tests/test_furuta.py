@@ -188,7 +188,7 @@ def test_qube_motor_is_the_dc_motor_ode(motor):
 # Quanser's published values, typed in here (not read from the lab): the QUBE-Servo 2 user manual's parameter
 # table (motor, hub, arm, pendulum; the Qube-Servo 3 manual's Table 2.2 repeats the hub, arm and pendulum) and
 # Quanser's QUBE-Servo 2 parameter file qube2_rotpen_param.m, which takes the arm's inertia as Mr Lr^2 / 12
-# and the pendulum's as Mp Lp^2 / 12 about its centre.  Sources: the lab's docstring.
+# and the pendulum's as Mp Lp^2 / 12 about its centre.  Sources: the lab's page (docs/labs/furuta.md).
 Q_RM, Q_KT, Q_KM = 8.4, 0.042, 0.042  # ohm, N m/A, V s/rad
 Q_MR, Q_LR, Q_MP, Q_LP, Q_G = 0.095, 0.085, 0.024, 0.129, 9.81  # kg, m, kg, m, m/s^2
 Q_JM, Q_JH = 4.0e-6, 0.6e-6  # rotor and hub, kg m^2 (in the manual, not in Quanser's pendulum model)

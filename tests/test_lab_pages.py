@@ -52,8 +52,15 @@ def test_a_page_explains_before_it_tabulates(name, page):
     assert "$$" in prose or "```mermaid" in prose
 
 
+@pytest.mark.parametrize("page", sorted(PAGES.glob("*.md")), ids=lambda p: p.name)
+def test_every_python_block_on_a_lab_page_runs(page, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    for k, block in enumerate(re.findall(r"```python\n(.*?)```", page.read_text(encoding="utf-8"), re.S)):
+        exec(compile(block, f"{page.name}, block {k + 1}", "exec"), {"__name__": "__main__"})
+
+
 def test_every_link_and_image_in_the_docs_exists():
-    pages = [*PAGES.glob("*.md"), ROOT / "README.md"]
+    pages = [*PAGES.glob("*.md"), *(ROOT / "docs").glob("*.md"), ROOT / "README.md", ROOT / "CHANGELOG.md"]
     for page in pages:
         text = page.read_text(encoding="utf-8")
         assert "/work/" not in text, f"{page.name} names a path on the machine it was written on"

@@ -60,7 +60,7 @@ def test_a_gain_sweep_shares_one_plant_model_and_designs_the_kalman_filter_once(
     # linearization and noise) is remembered by value, each LQ design made anew.
     from reglab.labs.pendulum import PendulumPlant
 
-    from reglab.model.plant import MujocoPlantModel
+    from reglab.model.plant_model import MujocoPlantModel
 
     built, linearized = [], []
     monkeypatch.setattr(

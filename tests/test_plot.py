@@ -1,4 +1,4 @@
-"""Plots of a run (reglab.plots.run, reglab run --plot, reglab plot): the recording's panels and guides, on paper."""
+"""Plots of a run (reglab.plots.time_series, reglab run --plot, reglab plot): the recording's panels and guides."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from matplotlib.image import imread
 import reglab
 from reglab import ReglabError
 from reglab.model.registry import lab_names, load_lab
-from reglab.plots.run import DPI, WIDTH, check_plot_path, plot_guides, plot_panels, plot_run, run_figure
+from reglab.plots.time_series import DPI, WIDTH, check_plot_path, plot_guides, plot_panels, plot_run, run_figure
 from reglab.simulation.run import RunResult
 from reglab.simulation.trajectory import Trajectory
 

@@ -7,7 +7,7 @@ import sys
 import pytest
 
 import reglab
-from reglab.sweeps.sweep import sweep
+from reglab.sweeps.study import sweep
 
 ray = pytest.importorskip("ray", reason="the reglab[ray] extra is not installed")
 

@@ -46,12 +46,12 @@ def test_readme_commands_exist():
     assert "rerun runs/pendulum.rrd" in text
 
 
-def test_the_readmes_first_sweep_runs_as_written(tmp_path, monkeypatch, capsys):
+def test_the_sweep_pages_first_sweep_runs_as_written(tmp_path, monkeypatch, capsys):
     import shlex
 
     from reglab.cli.commands import main
 
-    block = text_after("## Sweeps")
+    block = (README.parent / "docs" / "sweeps.md").read_text()
     line = next(line for line in block.splitlines() if line.startswith("reglab sweep dc_motor"))
     monkeypatch.chdir(tmp_path)
     assert main(shlex.split(line)[1:]) == 0
@@ -60,6 +60,20 @@ def test_the_readmes_first_sweep_runs_as_written(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "dc.parquet").stat().st_size > 0 and (tmp_path / "dc.png").stat().st_size > 0
 
 
-def text_after(heading: str) -> str:
+def test_the_readmes_grading_and_sweeping_commands_run_on_its_controller(tmp_path, monkeypatch, capsys):
+    import shlex
+
+    from reglab.cli.commands import main
+
+    (tmp_path / "my_ctrl.py").write_text(python_blocks()[0])
+    monkeypatch.chdir(tmp_path)
     text = README.read_text()
-    return text[text.index(heading) :]
+    block = text[text.index("## Grade it, sweep it") :]
+    block = block[block.index("```sh\n") + 6 : block.index("```", block.index("```sh\n") + 6)]
+    lines = [shlex.split(line, comments=True) for line in block.splitlines() if line.strip()]
+    assert [words[1] for words in lines] == ["check", "compare", "sweep", "linearize"]
+    for words in lines:
+        assert main(words[1:]) in (0, 1), words  # 1: ran, and the spec failed somewhere
+    out = capsys.readouterr().out
+    assert "controller MyController, 10 variations" in out and "a: ObserverStateFeedback" in out
+    assert (tmp_path / "runs" / "sweep.png").stat().st_size > 0 and "transmission zeros" in out

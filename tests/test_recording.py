@@ -256,15 +256,18 @@ def test_recorded_runs_in_one_process_do_not_grow(tmp_path):
         for _ in range(3):  # warm-up: imports, caches, the process's one blueprint stream
             reglab.run("pendulum", duration=2.0, out={str(tmp_path / "warm.rrd")!r})
         gc.collect()
-        memory, count = rss(), threads()
-        for _ in range(20):
+        count, sizes = threads(), []
+        for _ in range(45):
             reglab.run("pendulum", duration=2.0, out={str(tmp_path / "run.rrd")!r})
-        gc.collect()
-        print((rss() - memory) / 20, threads() - count)
+            gc.collect()
+            sizes.append(rss())
+        # The allocator hands memory back in steps of about 2 MiB, so the resident size saws up and down
+        # by that much from run to run: compare the floors of the first and last 15 runs, 30 runs apart.
+        print((min(sizes[-15:]) - min(sizes[:15])) / 30, threads() - count)
     """)
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     per_run, threads = done.stdout.split()
-    # Before the release each run kept ~2.1 MiB and 6 threads; after it, ~0.02 MiB and none.
+    # Before the release each run kept ~2.1 MiB and 6 threads; after it, ~0.01 MiB and none.
     assert int(threads) == 0
     assert float(per_run) < 256 * 1024, f"{float(per_run) / 2**20:.2f} MiB per recorded run"

@@ -13,7 +13,7 @@ import pytest
 import reglab
 from reglab.cli.commands import main
 from reglab.model.registry import lab_names, load_lab
-from reglab.sweeps.sweep import CONFIRM_ABOVE, sweep
+from reglab.sweeps.study import CONFIRM_ABOVE, sweep
 
 # Every registered lab with a MuJoCo model, swept on two values of the knob its task declares.
 MUJOCO_LABS = [name for name in lab_names() if load_lab(name).model is not None]

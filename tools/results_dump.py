@@ -212,10 +212,23 @@ def _sweep(lab: str, grid: dict[str, Any]) -> Any:
     return exact([dict(row) for row in reglab.sweep(lab, grid=grid, seeds=2).rows])
 
 
+#: JSON keys reglab 0.3 renamed, new -> old, put back before a command's output is hashed: an input port's
+#: ``reference`` ('absolute' or 'deviation') is its ``variable`` (the word is the reference signal's alone).
+RENAMED_KEYS = {"variable": "reference"}
+
+
+def _renamed(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {RENAMED_KEYS.get(k, k): _renamed(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_renamed(v) for v in value]
+    return value
+
+
 def _command(argv: list[str], folder: Path) -> dict[str, Any]:
     done = subprocess.run([sys.executable, "-m", "reglab", *argv], capture_output=True, text=True, cwd=folder)
     try:
-        text = json.dumps(json.loads(done.stdout), sort_keys=True)
+        text = json.dumps(_renamed(json.loads(done.stdout)), sort_keys=True)
     except json.JSONDecodeError:
         text = done.stdout
     return {"status": done.returncode, "stdout": digest(text.encode())}

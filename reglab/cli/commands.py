@@ -252,8 +252,8 @@ def _whole(text: str, option: str) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from reglab.plots.run import check_plot_path
-    from reglab.sweeps.sweep import check_results_path, parse_grid, parse_random, sweep
+    from reglab.plots.time_series import check_plot_path
+    from reglab.sweeps.study import check_results_path, parse_grid, parse_random, sweep
 
     grid = dict(parse_grid(g) for g in args.grid)
     random = dict(parse_random(r) for r in args.random)
@@ -452,7 +452,7 @@ def _cmd_run(args) -> int:
 
     plot = None
     if args.plot is not None:
-        from reglab.plots.run import check_plot_path, plot_run
+        from reglab.plots.time_series import check_plot_path, plot_run
 
         plot = check_plot_path(args.plot)
     lab = load_lab(args.lab, args.params, _overrides(args.set))
@@ -535,7 +535,7 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_figures(args) -> int:
-    from reglab.plots.figures import write_figures
+    from reglab.plots.thesis_figures import write_figures
 
     written = write_figures(args.out, args.only, progress=lambda text: print(f"reglab: {text}", file=sys.stderr))
     for path, caption in written.values():

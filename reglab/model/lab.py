@@ -34,7 +34,7 @@ import numpy as np
 
 from reglab.errors import ReglabError
 from reglab.model.parameters import NoParameters, Parameters
-from reglab.model.plant import PLANT_GROUPS, PlantModel, PlantParameters, compiler_message
+from reglab.model.plant_model import PLANT_GROUPS, PlantModel, PlantParameters, compiler_message
 from reglab.model.ports import InputPort, OutputPort, Port, Ports, ReferencePort, StatePort
 from reglab.model.presentation import Presentation
 from reglab.model.scenario import Scenario

@@ -45,7 +45,7 @@ import numpy as np
 from reglab.controllers.open_loop import LinearPrediction
 from reglab.errors import ReglabError
 from reglab.model.lab import Lab
-from reglab.model.plant import PlantModel
+from reglab.model.plant_model import PlantModel
 from reglab.model.scenario import Episode, Reference, Scenario
 from reglab.model.spec import Line, Metric, Requirement, Spec
 from reglab.validation import number

@@ -1,7 +1,7 @@
 """The presentation: how a lab's runs look: the recording's panels and lines, what it logs, the page's picture.
 
 A lab's presentation (a subclass of :class:`Presentation`, or the default one) lays out a recording
-(:mod:`reglab.recording.recorder`) and a plot (:mod:`reglab.plots.run`): the time-series panels, the lines
+(:mod:`reglab.recording.recorder`) and a plot (:mod:`reglab.plots.time_series`): the time-series panels, the lines
 it draws besides the spec's guides (an actuator's limit, a switching level), what it logs besides the
 trajectory (targets, paths, frequency responses) and how the lab page's picture looks at the model.
 """

@@ -27,7 +27,7 @@ from reglab.model.parameters import Parameters
 from reglab.model.spec import Metric
 
 if TYPE_CHECKING:
-    from reglab.model.plant import PlantModel
+    from reglab.model.plant_model import PlantModel
     from reglab.model.scenario import Scenario
     from reglab.simulation.trajectory import Trajectory
 

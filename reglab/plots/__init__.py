@@ -1,2 +1,2 @@
-"""Pictures: a run's plot (:mod:`reglab.plots.run`), a sweep's (:mod:`reglab.plots.sweep`) and the thesis's
-figures from reglab's runs (:mod:`reglab.plots.figures`)."""
+"""Pictures: a run's plot (:mod:`reglab.plots.time_series`), a sweep's (:mod:`reglab.plots.sweep_map`) and the thesis's
+figures from reglab's runs (:mod:`reglab.plots.thesis_figures`)."""

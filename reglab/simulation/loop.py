@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from reglab.errors import ControllerError, DivergenceError, ReglabError, code_location
-from reglab.simulation.plants import OutputMap, PlantError, Plants
+from reglab.simulation.plants import OutputMap, PlantError, Plants, flat_view
 
 if TYPE_CHECKING:
     from reglab.model.lab import Lab
@@ -43,9 +43,11 @@ if TYPE_CHECKING:
     from reglab.simulation.connection import Connection
     from reglab.simulation.trajectory import Trajectory
 
-__all__ = ["FLUSH_EVERY", "ClosedLoop", "ControllerSide", "EachMember", "MemberRun", "OneLaw"]
+__all__ = ["CHECK_EVERY", "FLUSH_EVERY", "ClosedLoop", "ControllerSide", "EachMember", "MemberRun", "OneLaw"]
 
-#: Rows per block sent to a recording (and flushed); a multiple of the 64-row check interval.
+#: Samples between the checks of the states against their ranges (a power of two: the test is a mask).
+CHECK_EVERY = 256
+#: Rows per block sent to a recording (and flushed); a multiple of CHECK_EVERY.
 FLUSH_EVERY = 16_384
 
 
@@ -131,6 +133,7 @@ class ClosedLoop:
         self.input_low, self.input_high = first.lab.plant.input_limits
         self.alive = np.ones(self.size, dtype=bool)
         self.stopped = 0  #: how many members have stopped (the loop checks this number, not the mask, each sample)
+        self.at = 0  #: the sample being taken, once a member has stopped (what a Ctrl-C keeps the rows before)
         # The inputs the controllers return, before they are placed among the lab's inputs and offset.
         self.input_index = first.connection.input_index
         offsets = [run.lab.plant.input_offsets for run in self.runs]
@@ -263,8 +266,8 @@ class ClosedLoop:
             signal="physics",
         )
 
-    def every_64(self, j: int, rows: int) -> None:
-        """Every 64 samples: check the states, show progress, send a full block to the recording."""
+    def every_block(self, j: int, rows: int) -> None:
+        """Every CHECK_EVERY samples: check member ``j``'s states, send a full block to its recording."""
         self.check_states(j, rows)
         run = self.runs[j]
         if run.recorder is not None and rows - run.flushed >= self.flush_every:
@@ -284,18 +287,17 @@ class ClosedLoop:
         bind = getattr(self.controllers, "bind", None)
         control = (lambda i, t, rows: self.controllers.step(self, i, t, rows)) if bind is None else bind(self)
         read_states, advance = self.plants.bind(self.X, self.U, self.times, self.nstep)
-        sample_all = self._sampler(read_states)
-        events, times, placed = self.events, self.times, self.placed
+        read_states(0, slice(None))
+        sample_all = self._sampler()
+        events, times, placed, mask = self.events, self.times, self.placed, CHECK_EVERY - 1
         every = slice(None)
 
         def sample(i: int) -> None:
-            """Sample ``i``: the running members' states, and their outputs with the noise."""
+            """Sample ``i``: the running members' outputs with the noise (their states are in ``X``)."""
             if self.stopped == 0:
                 sample_all(i)
             else:
-                rows = self.live()
-                read_states(i, rows)
-                self._read_outputs(i, rows)
+                self._read_outputs(i, self.live())
 
         def act(i: int) -> None:
             """The controllers' inputs at sample ``i``, placed among the lab's inputs."""
@@ -306,8 +308,8 @@ class ClosedLoop:
                 self._place(i, rows)
 
         def hold(i: int) -> None:
-            """The inputs of sample ``i`` held to sample ``i + 1`` (disturbances set first); every 64 samples the
-            states are checked against their ranges and full blocks go to the recordings."""
+            """The inputs of sample ``i`` held to sample ``i + 1`` (disturbances set first); every CHECK_EVERY
+            samples the states are checked against their ranges and full blocks go to the recordings."""
             rows = every if self.stopped == 0 else self.live()
             if i in events:
                 self._disturb(events[i], rows)
@@ -315,10 +317,13 @@ class ClosedLoop:
             if failed:
                 for j, exc in failed.items():
                     self.stop(j, self.physics_failed, j, exc, i)
-            if i & 63 == 63:
-                self._every_64(i + 1)
+            if i & mask == mask:
+                self._every_block(i + 1)
 
         self.sample, self.act, self.hold = sample, act, hold
+        # What _all_running calls while every member runs: the outputs and the controllers without the
+        # bookkeeping of stops.
+        self._bound = (sample_all, control, hold)
 
     def finish(self, rows: int) -> list[MemberRun]:
         """After ``rows`` samples: the running members' states checked and their rows finished; every member's run."""
@@ -332,29 +337,29 @@ class ClosedLoop:
         """The members still running: a slice while all are (numpy copies no index), else their indices."""
         return slice(None) if self.stopped == 0 else np.flatnonzero(self.alive)
 
-    def _sampler(self, read_states: Any) -> Any:
-        """``sample(i)``: sample ``i`` of every member (all running), states and outputs, made for the way the
-        outputs are read: the views of each sample's block are made once, here, not at every sample."""
+    def _sampler(self) -> Any:
+        """``sample(i)``: the outputs of sample ``i`` of every member (all running; the plants put its states in
+        ``X`` when they stepped to it), made for the way the outputs are read: the views of each sample's
+        block are made once, here, not at every sample."""
         outputs, add, everyone = self.outputs, np.add, slice(None)
         Ys, Ns = self.Y.swapaxes(0, 1), self.noise.swapaxes(0, 1)
-        if outputs.sensor_slice is not None:
+        if self.size == 1 and (outputs.sensor_slice is not None or outputs.state_slice is not None):
+            read = self._one_member_sampler()
+        elif outputs.sensor_slice is not None:
             sensors = self.plants.sensors[:, outputs.sensor_slice]
 
             def read(i: int) -> None:
-                read_states(i, everyone)
-                add(sensors, Ns[i], out=Ys[i])
+                add(sensors, Ns[i], Ys[i])
 
         elif outputs.state_slice is not None:
             Xs = self.X[:, :, outputs.state_slice].swapaxes(0, 1)
 
             def read(i: int) -> None:
-                read_states(i, everyone)
-                add(Xs[i], Ns[i], out=Ys[i])
+                add(Xs[i], Ns[i], Ys[i])
 
         else:
 
             def read(i: int) -> None:
-                read_states(i, everyone)
                 self._read_outputs(i, everyone)
 
             return read
@@ -367,25 +372,53 @@ class ClosedLoop:
 
         return wrapped
 
+    def _one_member_sampler(self) -> Any:
+        """``sample(i)`` of one member whose outputs are consecutive sensors or states: each output a Python float
+        sum through flat memoryviews (the same IEEE additions as numpy's, at a fifth of a numpy call's cost)."""
+        outputs, size = self.outputs, self.outputs.size
+        outs, noise = flat_view(self.Y), flat_view(np.ascontiguousarray(self.noise))
+        if outputs.sensor_slice is not None:
+            source, stride, first = memoryview(self.plants.sensors[0]), 0, outputs.sensor_slice.start
+        else:
+            assert outputs.state_slice is not None
+            source, stride, first = flat_view(self.X), self.X.shape[2], outputs.state_slice.start
+        entries = range(size)
+
+        def read(i: int) -> None:
+            at, row = i * stride + first, i * size
+            for k in entries:
+                outs[row + k] = source[at + k] + noise[row + k]
+
+        return read
+
     def _read_outputs(self, i: int, rows: np.ndarray | slice) -> None:
         """Sample ``i``'s outputs of the members ``rows``, whatever way they are read."""
         self.Y[rows, i] = self.outputs.gather(self.plants.sensors[rows], self.X[rows, i], self.noise[rows, i])
 
     def run(self) -> list[MemberRun]:
-        """Sample, act, hold, ``n_samples`` times; each member's run, with its error if it stopped."""
+        """Sample, act, hold, ``n_samples`` times; each member's run, with its error if it stopped.
+
+        While every member runs, :meth:`_all_running` takes the samples, each three calls (the outputs, the
+        controllers, the step) and the checks between them; once one has stopped, :attr:`sample`,
+        :attr:`act` and :attr:`hold` take the running members only, a sample at a time.
+        """
         self.start()
-        sample, act, hold, n, size = self.sample, self.act, self.hold, self.n, self.size
-        i = 0
+        sample, act, hold, n, last = self.sample, self.act, self.hold, self.n, self.n - 1
+        i = self.at = 0
         try:
-            for i in range(n):
+            while i < n and self.stopped < self.size:
+                if self.stopped == 0:
+                    i = self._all_running(i)
+                    continue
+                self.at = i
                 sample(i)
                 act(i)
-                if i == n - 1 or self.stopped == size:
+                if i == last or self.stopped == self.size:
                     break
                 hold(i)
-                if self.stopped == size:
-                    break
+                i += 1
         except KeyboardInterrupt:  # Ctrl-C, or SIGTERM from the command line: keep what was simulated
+            i = self.at
             for j in np.flatnonzero(self.alive).tolist():
                 run = self.runs[j]
                 self.finish_rows(j, run.flushed, i)
@@ -394,10 +427,42 @@ class ClosedLoop:
             raise
         return self.finish(n)
 
-    def _every_64(self, rows: int) -> None:
+    def _all_running(self, first: int) -> int:
+        """Samples from ``first`` on while every member runs: the sample after the last one taken so (``n`` at
+        the end of the run), whose members are no longer all running."""
+        sample_all, control, hold = self._bound
+        times, placed, every, n = self.times, self.placed, slice(None), self.n
+        last = n - 1
+        i = first
+        try:
+            for i in range(first, n):
+                sample_all(i)
+                if control(i, times[i], every):
+                    if self.stopped == self.size:
+                        return n
+                    if placed:
+                        self._place(i, self.live())
+                    if i == last:
+                        return n
+                    hold(i)
+                    return i + 1
+                if placed:
+                    self._place(i, every)
+                if i == last:
+                    return n
+                hold(i)
+                if self.stopped:
+                    return i + 1
+        except KeyboardInterrupt:
+            self.at = i  # the sample it was taking, for run() to keep the rows before it
+            raise
+        return n
+
+    def _every_block(self, rows: int) -> None:
+        """Every CHECK_EVERY samples: each running member's block (:meth:`every_block`), and progress."""
         for j in np.flatnonzero(self.alive).tolist():
-            self.stop(j, self.every_64, j, rows)
-        if rows & 1023 == 0:
+            self.stop(j, self.every_block, j, rows)
+        if rows & (4 * CHECK_EVERY - 1) == 0:
             self.progress.update(self.times[rows - 1])
 
     def _disturb(self, event: tuple[np.ndarray, np.ndarray, np.ndarray], rows: np.ndarray | slice) -> None:
@@ -504,38 +569,50 @@ class EachMember:
             self.members,
         )
         recorded, stop, isfinite = self.estimates or self.signals, loop.stop, math.isfinite
-        ndarray, float64 = np.ndarray, np.float64
-        target_rows = list(target)  # each member's (samples, inputs) block, or its row of the returned inputs
+        ndarray, float64 = np.ndarray, np.dtype(np.float64)
+        # Each member's inputs go into its row of U (member j, sample i) or of the returned inputs, one float at
+        # a time through a flat memoryview (cheaper than a numpy row assignment for a few inputs).
+        targets, width, samples = flat_view(target), shape[0], loop.n
+        entries = range(width)
+
+        def member(i: int, t: float, rows: np.ndarray | slice, j: int = 0) -> bool:
+            """Member ``j``'s sample ``i``: its step, what it returned checked, its inputs stored; whether it stopped.
+            One member's step is this function itself (``rows`` unused)."""
+            y, r = y_views[j][i], r_views[j][i]
+            try:
+                u = steps[j](t, y if out_index is None else y[out_index], r if ref_index is None else r[ref_index])
+            except (Exception, SystemExit) as exc:
+                return stop(j, loop.controller_failed, j, exc, t, i)
+            # What a controller returns is checked in full only when it is not plainly its inputs (numpy's
+            # float64 dtype is one object: a dtype that is not it, but equal, takes the long way, to the same).
+            if type(u) is ndarray and u.dtype is float64 and u.shape == shape:
+                values = u.tolist()
+            elif scalar and type(u) is float:
+                values = [u]
+            else:
+                u = _as_inputs(loop, j, u, t, i)
+                if u is None:
+                    return True
+                values = u.tolist()
+            # Not u @ u (a huge finite value, 1e200, would overflow it, and a BLAS call costs more).
+            if not all(map(isfinite, values)):
+                return stop(j, loop.non_finite, j, np.array(values), t, i)
+            at = (j * samples + i) * width if direct else j * width
+            if width == 1:
+                targets[at] = values[0]
+            else:
+                for k in entries:
+                    targets[at + k] = values[k]
+            return stop(j, _record_controller, loop, j, i, t) if recorded else False
+
+        if loop.size == 1:
+            return member
 
         def step(i: int, t: float, rows: np.ndarray | slice) -> bool:
-            stopped = loop.stopped
+            stopped = False
             for j in everyone if rows.__class__ is slice else rows.tolist():  # type: ignore[union-attr]
-                y, r = y_views[j][i], r_views[j][i]
-                try:
-                    u = steps[j](t, y if out_index is None else y[out_index], r if ref_index is None else r[ref_index])
-                except (Exception, SystemExit) as exc:
-                    stop(j, loop.controller_failed, j, exc, t, i)
-                    continue
-                # What a controller returns is checked in full only when it is not plainly its inputs.
-                if type(u) is ndarray and u.dtype == float64 and u.shape == shape:
-                    pass
-                elif scalar and type(u) is float:
-                    u = np.array((u,))
-                else:
-                    u = _as_inputs(loop, j, u, t, i)
-                    if u is None:
-                        continue
-                # Not u @ u (a huge finite value, 1e200, would overflow it, and a BLAS call costs more).
-                if not all(map(isfinite, u.tolist())):
-                    stop(j, loop.non_finite, j, u, t, i)
-                    continue
-                if direct:
-                    target_rows[j][i] = u
-                else:
-                    target_rows[j][:] = u
-                if recorded:
-                    stop(j, _record_controller, loop, j, i, t)
-            return loop.stopped != stopped
+                stopped = member(i, t, rows, j) or stopped
+            return stopped
 
         return step
 

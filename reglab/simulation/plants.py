@@ -37,6 +37,7 @@ __all__ = [
     "OutputMap",
     "PlantError",
     "Plants",
+    "flat_view",
     "mujoco_plants",
     "output_stage",
     "read_from_state",
@@ -184,10 +185,11 @@ class Plants(Protocol):
         """After every member's reset: compute what the first sample reads."""
 
     def bind(self, X: np.ndarray, U: np.ndarray, times: Sequence[float], nstep: int) -> tuple[Reader, Advancer]:
-        """The two calls of each sample, bound to a loop's trajectory blocks ``X`` (B, samples, states) and ``U``
+        """The two calls of a run, bound to a loop's trajectory blocks ``X`` (B, samples, states) and ``U``
         (B, samples, inputs, the lab's inputs in its order): ``read(i, rows)`` puts the states of the members
-        ``rows`` (a slice of all, or their indices) into ``X[rows, i]``; ``advance(i, rows)`` holds
-        ``U[rows, i]`` for ``nstep`` physics steps, to ``times[i + 1]``, and returns the members that failed."""
+        ``rows`` (a slice of all, or their indices) into ``X[rows, i]`` (the loop reads the first sample so);
+        ``advance(i, rows)`` holds ``U[rows, i]`` for ``nstep`` physics steps, to ``times[i + 1]``, puts the
+        states it reached into ``X[rows, i + 1]`` and returns the members that failed."""
 
     def disturbance_channel(self, member: int, name: str) -> int:
         """The channel a disturbance named ``name`` acts on (a joint's dof, or an LTI plant's input)."""
@@ -300,30 +302,31 @@ class MujocoSingle:
         self._force[channels] = values
 
     def bind(self, X: np.ndarray, U: np.ndarray, times: Sequence[float], nstep: int) -> tuple[Reader, Advancer]:
-        # Everything a sample needs is a local of these two closures: a single run's loop is a few calls.
+        # Everything a sample needs is a local of these two closures, and the few numbers of one member move
+        # through flat memoryviews: a numpy call on a row of four costs five times a memoryview's copy.
         m, d, ctrl, index, stage = self.model, self.data, self._ctrl, self.ctrl_index, self._stage
         step = mujoco.mj_step
-        states, inputs = X[0], U[0]
+        inputs, states = U[0], flat_view(X)
         deadlines = [t - self._half_step for t in times]
         later = mujoco.mj_step1 if stage == mujoco.mjtStage.mjSTAGE_VEL else mujoco.mj_forward
+        nx, nu = X.shape[2], U.shape[2]
         # [qpos, qvel, act] copied from live views of the data (what mj_getState copies, for less per call).
-        parts = [(a, a + v.size, v) for a, v in ((0, d.qpos), (m.nq, d.qvel), (m.nq + m.nv, d.act)) if v.size]
-        if len(parts) == 1:
-            (_, _, whole) = parts[0]
+        arrays = ((0, d.qpos), (m.nq, d.qvel), (m.nq + m.nv, d.act))
+        parts = [(a, a + v.size, memoryview(v)) for a, v in arrays if v.size]
+        (a0, b0, part0), more = parts[0], parts[1:]
+        controls, ctrl_view, one_input = flat_view(U), memoryview(ctrl), index is None and nu == 1
 
-            def read(i: int, rows: Rows) -> None:
-                states[i] = whole
-
-        else:
-
-            def read(i: int, rows: Rows) -> None:
-                row = states[i]
-                for a, b, v in parts:
-                    row[a:b] = v
+        def read(i: int, rows: Rows) -> None:
+            row = i * nx
+            states[row + a0 : row + b0] = part0
+            for a, b, v in more:
+                states[row + a : row + b] = v
 
         def advance(i: int, rows: Rows) -> dict[int, PlantError]:
-            if index is None:
-                ctrl[:] = inputs[i]
+            if one_input:
+                ctrl_view[0] = controls[i]
+            elif index is None:
+                ctrl_view[:] = controls[i * nu : i * nu + nu]
             else:
                 ctrl[index] = inputs[i]
             step(m, d, nstep)
@@ -333,9 +336,20 @@ class MujocoSingle:
                 return {0: self._warnings.explain(self._counts(), info)}
             if stage:
                 later(m, d)
+            row = i * nx + nx
+            states[row + a0 : row + b0] = part0
+            for a, b, v in more:
+                states[row + a : row + b] = v
             return _NONE
 
         return read, advance
+
+
+def flat_view(block: np.ndarray) -> memoryview:
+    """A writable 1-D memoryview of every entry of a C-contiguous float array, in its order."""
+    if not block.flags.c_contiguous or block.dtype != np.float64:
+        raise RuntimeError("flat_view needs a C-contiguous float64 array")
+    return block.reshape(-1).data
 
 
 def _model_stage(model: mujoco.MjModel) -> mujoco.mjtStage:
@@ -414,7 +428,9 @@ class MujocoBatch:
                 ctrl[rows, index] = Us[i][rows]
             else:
                 ctrl[np.ix_(rows, index)] = Us[i][rows]
-            return self._step(rows, nstep, times[i + 1])
+            failed = self._step(rows, nstep, times[i + 1])
+            Xs[i + 1][rows] = states[rows]
+            return failed
 
         return read, advance
 
@@ -538,7 +554,7 @@ class LtiPlants:
                 phi, gamma = self._step_matrices(j, nstep)
                 applied = np.clip(U[j, i], self.low, self.high)
                 x = phi @ self.x[j] + gamma @ (applied + self.disturbance[j])
-                self.x[j] = x
+                self.x[j] = X[j, i + 1] = x
                 if not math.isfinite(x @ x):
                     failed[j] = PlantError("the LTI plant's state is no longer finite (NaN or Inf)")
                 self.sensors[j] = self.C[j] @ x

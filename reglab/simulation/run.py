@@ -12,7 +12,7 @@ outside its valid range, a controller returning NaN or something that is not its
 
 The pieces, in the order a run uses them: :func:`reglab.simulation.connection.make_controller` and
 :func:`reglab.simulation.connection.connect` (once), :class:`reglab.Episode` (the run's noise and schedule),
-:class:`_ClosedLoop` (the loop), then the scenario's metrics and spec (:func:`run`).
+:class:`reglab.simulation.loop.ClosedLoop` (the loop), then the scenario's metrics and spec (:func:`run`).
 """
 
 from __future__ import annotations

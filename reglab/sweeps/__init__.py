@@ -1,2 +1,2 @@
-"""Sweeps: many runs of one lab over parameters and seeds (:mod:`reglab.sweeps.sweep`), in this process, in
+"""Sweeps: many runs of one lab over parameters and seeds (:mod:`reglab.sweeps.study`), in this process, in
 worker processes, or as Ray tasks (:mod:`reglab.sweeps.ray_executor`)."""

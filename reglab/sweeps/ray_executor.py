@@ -50,13 +50,13 @@ def _reachable(address: str, timeout: float = 5.0) -> None:
 
 
 def run_jobs(jobs: Sequence[Mapping[str, Any]], *, workers: int, address: str | None) -> Iterator[list[dict[str, Any]]]:
-    """Run each job (a chunk, see :func:`reglab.sweeps.sweep.run_chunk`) as a Ray task; yield rows as chunks end.
+    """Run each job (a chunk, see :func:`reglab.sweeps.study.run_chunk`) as a Ray task; yield rows as chunks end.
 
     At most ``workers`` tasks are in flight.  Connects to the cluster at ``address``, or starts a local
     one with ``workers`` CPUs, and shuts down only what it started.
     """
     ray = _ray()
-    from reglab.sweeps.sweep import run_chunk
+    from reglab.sweeps.study import run_chunk
 
     started = False
     if not ray.is_initialized():

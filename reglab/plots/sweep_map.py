@@ -19,10 +19,10 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
-from reglab.plots.run import DPI, check_plot_path
+from reglab.plots.time_series import DPI, check_plot_path
 
 if TYPE_CHECKING:
-    from reglab.sweeps.sweep import SweepResult
+    from reglab.sweeps.study import SweepResult
 
 _PASS, _FAIL = "tab:green", "tab:red"
 

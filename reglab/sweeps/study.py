@@ -343,8 +343,8 @@ class SweepResult:
         }
 
     def plot(self, path: str | Path) -> Path:
-        """A picture of the sweep (see :func:`reglab.plots.sweep.plot_sweep`)."""
-        from reglab.plots.sweep import plot_sweep
+        """A picture of the sweep (see :func:`reglab.plots.sweep_map.plot_sweep`)."""
+        from reglab.plots.sweep_map import plot_sweep
 
         return plot_sweep(self, path)
 

@@ -34,7 +34,7 @@ import numpy as np
 from reglab.analysis import OperatingPoint
 from reglab.errors import ReglabError
 from reglab.model.parameters import Parameters
-from reglab.model.plant import PlantModel
+from reglab.model.plant_model import PlantModel
 from reglab.model.ports import InputPort, OutputPort, StatePort
 from reglab.simulation.plants import OutputMap
 from reglab.validation import sample_time

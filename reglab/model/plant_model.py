@@ -1,7 +1,7 @@
 """The plant model: a lab's plant, made from its parameters: the model, its ports, its operating points.
 
 A lab's plant model (a subclass of :class:`MujocoPlantModel` beside its MJCF file, or of
-:class:`reglab.model.lti.LtiPlantModel` for a python-control plant) says what the plant is: how its
+:class:`reglab.model.lti_plant.LtiPlantModel` for a python-control plant) says what the plant is: how its
 parameters are written into the model (:meth:`MujocoPlantModel.edit_model`), its named ports (states,
 inputs, measured outputs, references, derived signals), its operating points (the MJCF's keyframes) and
 its linearization there.  It is made from the lab's *plant* and *numerics* parameters only, and those it
@@ -34,6 +34,23 @@ if TYPE_CHECKING:
     from reglab.model.scenario import Episode
 
 __all__ = ["ModelSpec", "MujocoPlantModel", "PlantModel", "PlantParameters", "compiler_message"]
+
+#: Where each plant model class's MJCF was found (a sweep makes many plant models of one class).
+_FOUND_MJCF: dict[tuple[type, str], Path] = {}
+#: Each MJCF file parsed once (keyed on its path, size and modification time): a plant model edits a copy,
+#: a tenth of a parse's cost.
+_PARSED: dict[tuple[str, int, int], mujoco.MjSpec] = {}
+
+
+def _parsed(path: Path) -> mujoco.MjSpec:
+    """A fresh copy of the MjSpec parsed from ``path`` (parsed again when the file changes)."""
+    stat = path.stat()
+    key = (str(path), stat.st_size, stat.st_mtime_ns)
+    spec = _PARSED.get(key)
+    if spec is None:
+        spec = _PARSED[key] = mujoco.MjSpec.from_file(str(path))
+    return spec.copy()
+
 
 P = TypeVar("P", bound=Parameters)
 
@@ -326,12 +343,15 @@ class MujocoPlantModel(PlantModel[P]):
         """Where :attr:`mjcf` is: beside the plant's module, else among reglab's assets."""
         from reglab.model.assets import mjcf_dir
 
+        found = _FOUND_MJCF.get((type(self), self.mjcf))
+        if found is not None and found.is_file():
+            return found
         beside = Path(inspect.getfile(type(self))).parent / self.mjcf
-        if beside.is_file():
-            return beside
         path = mjcf_dir() / self.mjcf
-        if path.is_file():
-            return path
+        for candidate in (beside, path):
+            if candidate.is_file():
+                _FOUND_MJCF[(type(self), self.mjcf)] = candidate
+                return candidate
         raise ReglabError(
             f"lab {self.lab_name}: MJCF file {self.mjcf!r} is neither beside its module ({beside.parent}) nor among "
             f"reglab's assets ({path.parent}); put it beside the module"
@@ -351,7 +371,7 @@ class MujocoPlantModel(PlantModel[P]):
             )
 
         try:
-            spec = mujoco.MjSpec.from_file(str(path))
+            spec = _parsed(path)
         except ValueError as exc:  # MuJoCo's parser message
             raise refuse(exc) from None
         self.edit_model(ModelSpec(spec, self.lab_name, path.name))
