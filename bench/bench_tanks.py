@@ -119,7 +119,7 @@ def closed_loop(repeat: int, start: str) -> None:
     x_start = traj.values("state")[0]
 
     def sample_by_sample(step):
-        controller = lab.default_controller(scenario)
+        controller = lab.task.default_controller(scenario)
         controller.reset()
         x = x_start.copy()
         levels = np.empty((n, 4))
