@@ -60,6 +60,8 @@ class SharedPieces:
 
     plant: PlantModel[Any] | None = None
     scenarios: Mapping[str, Scenario] | None = None
+    #: The parameter set's name and the parameters, when the set-up has resolved them already (to find the rest).
+    resolved: tuple[str, Parameters] | None = None
 
 
 class Lab(Generic[P]):
@@ -127,10 +129,11 @@ class Lab(Generic[P]):
         *,
         shared: SharedPieces | None = None,
     ):
-        self.parameter_set, self.params = self.resolve(parameter_set, overrides)  # type: ignore[assignment]
+        shared = shared or SharedPieces()
+        resolved = shared.resolved if shared.resolved is not None else self.resolve(parameter_set, overrides)
+        self.parameter_set, self.params = resolved  # type: ignore[assignment]
         #: The overrides it was made with (with the class and the set, what makes this lab again).
         self.overrides: dict[str, Any] = dict(overrides or {})
-        shared = shared or SharedPieces()
         self.plant = shared.plant if shared.plant is not None else self.plant_type(self.params, self.name)
         self.task = self.task_type(self.params, self.plant)
         #: The scenarios as the task made them (shared between labs whose scenario parameters are equal).

@@ -278,7 +278,7 @@ class SetupCache:
         """``cls(parameter_set, overrides)``, its plant model and scenarios shared with the labs made before."""
         probe = cls.resolve(parameter_set, overrides)
         plant_key, scenarios_key = cls.plant_key_of(probe), cls.scenarios_key_of(probe)
-        shared = SharedPieces(self._store.get(plant_key), self._store.get(scenarios_key))
+        shared = SharedPieces(self._store.get(plant_key), self._store.get(scenarios_key), resolved=probe)
         made = cls(parameter_set, overrides, shared=shared)
         self._store.setdefault(plant_key, made.plant)
         self._store.setdefault(scenarios_key, made.scenarios_made)
