@@ -349,3 +349,19 @@ def test_a_stack_of_swing_up_supervisors_is_its_members_stepped_alone(params, li
             np.testing.assert_array_equal(stacked.signals_batch()[j], c.signals())
     assert all(c.falls[0] >= 1 and c.captures[0] >= 2 for c in alone)  # caught, fell, caught again
     assert list(stacked.falls) == [c.falls[0] for c in alone]
+
+
+def test_the_one_member_views_write_through_and_refuse_what_would_be_a_copy():
+    """One member's samples go through flat memoryviews of the trajectory blocks (reglab.simulation.plants.flat_view):
+    a write lands in the block, and an array whose flat view numpy would have to copy is refused, not
+    silently written to a copy."""
+    from reglab.simulation.plants import flat_view
+
+    block = np.zeros((1, 3, 2))
+    view = flat_view(block)
+    view[3] = 2.5
+    assert block[0, 1, 1] == 2.5
+    with pytest.raises(RuntimeError, match="C-contiguous float64"):
+        flat_view(np.zeros((3, 4))[:, ::2])
+    with pytest.raises(RuntimeError, match="C-contiguous float64"):
+        flat_view(np.zeros(3, dtype=np.float32))
