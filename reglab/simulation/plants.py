@@ -175,7 +175,8 @@ class Plants(Protocol):
     """B simulated plants: what :class:`reglab.simulation.loop.ClosedLoop` reads and steps."""
 
     size: int
-    #: (B, n_sensors): what the outputs read besides the state, current after :meth:`start` and :meth:`step`.
+    #: (B, n_sensors): what the outputs read besides the state, current after :meth:`start` and :meth:`step`;
+    #: one array for the plants' life, written in place (the loop keeps views of it).
     sensors: np.ndarray
 
     def reset(self, member: int, state: np.ndarray, control: np.ndarray) -> None:
