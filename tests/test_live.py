@@ -6,7 +6,9 @@ so the test can count what arrived.
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -37,7 +39,12 @@ def rows(path: Path, entity: str) -> int:
 
 
 class ViewerServer:
-    """``rerun --serve-grpc`` on a free port, saving what it receives."""
+    """``rerun --serve-grpc`` on a free port, saving what it receives.
+
+    The ``rerun`` on PATH is a Python launcher that runs the viewer binary as its child: the server gets a
+    session of its own, and stopping it signals the whole group (terminating the launcher alone left the
+    binary running, one per test run).
+    """
 
     def __init__(self, folder: Path, port: int | None = None):
         self.port = port or free_port()
@@ -46,11 +53,19 @@ class ViewerServer:
             [RERUN, "--serve-grpc", "--port", str(self.port), "--save", str(self.saved)],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
+            start_new_session=True,
         )
-        wait_for_viewer(f"rerun+http://127.0.0.1:{self.port}/proxy", timeout=20.0)
+        try:
+            wait_for_viewer(f"rerun+http://127.0.0.1:{self.port}/proxy", timeout=20.0)
+        except BaseException:
+            self.stop()
+            raise
 
     def stop(self) -> Path:
-        self.process.terminate()
+        try:
+            os.killpg(self.process.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass  # already gone
         self.process.wait(timeout=20)
         return self.saved
 
