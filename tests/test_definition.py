@@ -103,6 +103,19 @@ def test_a_metric_carries_its_computation_so_the_judged_metrics_are_the_declared
         ForgetfulLab()
 
 
+def test_a_task_without_its_default_controller_is_refused_when_the_lab_is_made():
+    # make_scenarios and default_controller are the two hooks every task writes (reglab.Task's abstract methods).
+    class NoController(reglab.Task):
+        def make_scenarios(self):
+            return {}
+
+    class NoControllerLab(PendulumLab):
+        task_type = NoController
+
+    with pytest.raises(TypeError, match="abstract class NoController with abstract method default_controller"):
+        NoControllerLab()
+
+
 def test_an_operating_point_without_a_description_is_refused():
     class Mute(PendulumPlant):
         operating_point_descriptions = {"upright": "balanced"}  # noqa: RUF012

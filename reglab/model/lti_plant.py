@@ -143,12 +143,11 @@ class LtiPlantModel(PlantModel[P]):
                 f"lab {self.lab_name}: {len(self.outputs)} outputs for a system with {self.system.noutputs}"
             )
 
-    def linearize(self, at: str | None = None, dt: float | None = None) -> control.StateSpace:
+    def _linearize(self, point: OperatingPoint, dt: float | None) -> control.StateSpace:
         """The plant itself (it is linear: its linearization at every operating point is the same model).
 
         With ``dt`` (s), its exact zero-order-hold discretization.
         """
-        self.operating_point(at)  # an unknown name is still an error
         if dt is None:
             return self.system
         return control.c2d(self.system, sample_time(dt, high=1e4), method="zoh")

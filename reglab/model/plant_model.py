@@ -12,6 +12,7 @@ may share one plant model between members whose plant parameters are equal
 
 from __future__ import annotations
 
+import abc
 import copy
 import dataclasses
 import inspect
@@ -158,7 +159,7 @@ class ModelSpec:
         return element
 
 
-class PlantModel(Generic[P]):
+class PlantModel(abc.ABC, Generic[P]):
     """Base of a lab's plant model (see the module docstring); made by its lab, once per plant parameters.
 
     Attributes
@@ -288,8 +289,9 @@ class PlantModel(Generic[P]):
         """``ctrl`` at an operating point (in the lab's input order)."""
         return self._point(point)[1].copy()
 
+    @abc.abstractmethod
     def _point(self, point: OperatingPoint) -> tuple[np.ndarray, np.ndarray]:
-        raise NotImplementedError
+        """The state ``[qpos, qvel, act]`` and the input (in the lab's order) at ``point``."""
 
     def linearize(self, at: str | None = None, dt: float | None = None) -> control.StateSpace:
         """The plant linearized at operating point ``at``: continuous, or discrete with sample time ``dt`` (s).
@@ -303,16 +305,17 @@ class PlantModel(Generic[P]):
             self._linearizations[key] = self._linearize(point, dt)
         return copy.deepcopy(self._linearizations[key])
 
+    @abc.abstractmethod
     def _linearize(self, point: OperatingPoint, dt: float | None) -> control.StateSpace:
-        raise NotImplementedError
+        """The plant linearized at ``point`` (continuous, or discrete with sample time ``dt``), made anew."""
 
     def plant_timestep(self) -> float:
         """The physics time step in s."""
         return float(self.mujoco_model().opt.timestep)
 
+    @abc.abstractmethod
     def output_map(self) -> OutputMap:
         """How the measured outputs are read from the sensors and the state."""
-        raise NotImplementedError
 
     def input_order(self) -> np.ndarray | None:
         """Each input's actuator index in ``ctrl`` (None when the inputs are the actuators in order)."""

@@ -15,6 +15,7 @@ Today's :class:`reglab.Episode` is the task's per-run state: its seed, noise and
 
 from __future__ import annotations
 
+import abc
 import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -88,7 +89,7 @@ def metric(unit: str | Callable[[Any], str], description: str) -> Callable[[Call
     return mark
 
 
-class Task(Generic[P]):
+class Task(abc.ABC, Generic[P]):
     """Base of a lab's task (see the module docstring).
 
     Attributes
@@ -125,13 +126,14 @@ class Task(Generic[P]):
         self.params, self.plant = params, plant
 
     # ------------------------------------------------------------------ hooks
+    # Every task has both (a lab without them cannot be made: Python says which is missing).
+    @abc.abstractmethod
     def make_scenarios(self) -> Mapping[str, Scenario]:
         """The task's scenarios by name (they may depend on the plant, numerics and scenario parameters)."""
-        raise NotImplementedError(f"{type(self).__name__} makes no scenarios")
 
+    @abc.abstractmethod
     def default_controller(self, scenario: Scenario) -> Any:
         """The controller ``reglab run`` uses when none is given."""
-        raise NotImplementedError(f"{type(self).__name__} has no default controller")
 
     def stage_cost(self, state: np.ndarray, inputs: np.ndarray, reference: np.ndarray) -> float:
         """The running cost whose negation is the dm_env reward (zero unless the task says otherwise)."""
