@@ -187,21 +187,24 @@ class DCMotorTask(Task[DCMotorParameters]):
 
     # The step response is judged before the load, the load's rejection after it; a run cut short before
     # the load measures none of them.
-    @metric("s", "2 % settling of the true speed after the reference step, from the step")
-    def settling_time(self, trajectory: Trajectory, scenario: Scenario) -> float:
+    @staticmethod
+    def _before_load(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray] | None:
+        """Time and true speed before the load step; None for a run that ends before it."""
         t, w = trajectory.time, trajectory["state.omega"]
         if t[-1] < LOAD_TIME:
-            return math.nan
+            return None
         before_load = t < LOAD_TIME
-        return settling_time(t[before_load], w[before_load], TARGET, initial=0.0, t_step=STEP_TIME)
+        return t[before_load], w[before_load]
+
+    @metric("s", "2 % settling of the true speed after the reference step, from the step")
+    def settling_time(self, trajectory: Trajectory, scenario: Scenario) -> float:
+        step = self._before_load(trajectory)
+        return math.nan if step is None else settling_time(*step, TARGET, initial=0.0, t_step=STEP_TIME)
 
     @metric("%", "overshoot of the reference step, in % of the step")
     def overshoot(self, trajectory: Trajectory, scenario: Scenario) -> float:
-        t, w = trajectory.time, trajectory["state.omega"]
-        if t[-1] < LOAD_TIME:
-            return math.nan
-        before_load = t < LOAD_TIME
-        return overshoot(t[before_load], w[before_load], TARGET, initial=0.0, t_step=STEP_TIME)
+        step = self._before_load(trajectory)
+        return math.nan if step is None else overshoot(*step, TARGET, initial=0.0, t_step=STEP_TIME)
 
     @metric("%", "|mean(r - w)| over [3, 4] s, before the load, in % of the step")
     def steady_state_error(self, trajectory: Trajectory, scenario: Scenario) -> float:
