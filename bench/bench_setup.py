@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 import time
 from contextlib import nullcontext
 from pathlib import Path
+
+from baseline import baseline_python, measured_there
 
 from reglab.threads import one_blas_thread
 
@@ -70,19 +70,12 @@ def main() -> None:
     if args.round:
         print(json.dumps(one_round()))
         return
-    python = None
-    if args.baseline is not None:
-        python = args.baseline / ".venv" / "bin" / "python"
-        if not python.exists():
-            sys.exit(f"bench_setup: --baseline {args.baseline} has no .venv/bin/python; install that checkout first")
+    python = None if args.baseline is None else baseline_python(args.baseline, "bench_setup")
     rounds: dict[str, list[dict[str, dict[str, float]]]] = {"this checkout": [], str(args.baseline): []}
     for _ in range(args.repeat):
         rounds["this checkout"].append(one_round())
         if python is not None:
-            done = subprocess.run([str(python), __file__, "--round"], capture_output=True, text=True)
-            if done.returncode != 0:
-                sys.exit(f"bench_setup: the baseline failed: {done.stderr.strip().splitlines()[-1:]}")
-            rounds[str(args.baseline)].append(json.loads(done.stdout))
+            rounds[str(args.baseline)].append(measured_there(python, __file__, ["--round"], "bench_setup"))
     print(f"set-up per member, CPU ms ({MEMBERS} members, best of {args.repeat} interleaved rounds, one BLAS thread)")
     print(f"{'checkout':<28} {'lab':<10} {'gain':<11} {'gain sweep':>11} {'with memo':>10} {'seeds only':>11}")
     for lab, name in GAINS.items():

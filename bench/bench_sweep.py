@@ -34,8 +34,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -44,6 +42,7 @@ from typing import Any
 import mujoco
 import mujoco.batch
 import numpy as np
+from baseline import baseline_python, measured_there
 
 import reglab
 from reglab.threads import one_blas_thread
@@ -199,14 +198,9 @@ def main() -> None:
             measure(lab, B, n_seq, args.repeat)
     print_targets("this checkout", measure_targets(args.repeat))
     if args.baseline is not None:
-        python = args.baseline / ".venv" / "bin" / "python"
-        if not python.exists():
-            sys.exit(f"bench_sweep: --baseline {args.baseline} has no .venv/bin/python; install that checkout first")
-        command = [str(python), __file__, "--json", "--repeat", str(args.repeat)]
-        done = subprocess.run(command, capture_output=True, text=True)
-        if done.returncode != 0:
-            sys.exit(f"bench_sweep: the baseline failed: {done.stderr.strip().splitlines()[-1:]}")
-        print_targets(str(args.baseline), json.loads(done.stdout))
+        python = baseline_python(args.baseline, "bench_sweep")
+        there = measured_there(python, __file__, ["--json", "--repeat", str(args.repeat)], "bench_sweep")
+        print_targets(str(args.baseline), there)
 
 
 if __name__ == "__main__":

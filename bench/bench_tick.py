@@ -35,6 +35,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from baseline import baseline_python
 
 import reglab
 
@@ -119,9 +120,7 @@ class Checkout:
         self.name = "this checkout" if baseline is None else str(baseline)
         self.process = None
         if baseline is not None:
-            python = baseline / ".venv" / "bin" / "python"
-            if not python.exists():
-                sys.exit(f"bench_tick: --baseline {baseline} has no .venv/bin/python; install that checkout first")
+            python = baseline_python(baseline, "bench_tick")
             self.process = subprocess.Popen(
                 [str(python), __file__, "--serve"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
             )
